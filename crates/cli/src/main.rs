@@ -1,0 +1,74 @@
+//! `mapit`: the command-line data engine.
+//!
+//! Each subcommand lives in its own module and owns its I/O; the libraries
+//! it calls (`mapit-osm`, `mapit-bev`, `mapit-core`) never touch the file
+//! system or the network.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod bev_cmd;
+mod demo;
+mod fsio;
+mod poses;
+
+/// Bird's-eye-view map data from OpenStreetMap and street photos.
+#[derive(Parser, Debug)]
+#[command(name = "mapit", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    /// Print less: no progress bars, only errors.
+    #[arg(short, long, global = true)]
+    quiet: bool,
+    /// Print more detail (repeat for even more).
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    verbose: u8,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Render BEV semantic masks and visibility masks for poses over OSM data.
+    Bev(bev_cmd::BevArgs),
+    /// Render previews for sample poses over the bundled Helsinki extract.
+    Demo(demo::DemoArgs),
+    /// Print a built-in style file, to read or to copy and edit.
+    Style {
+        /// `mapit` or `mia-2024`.
+        #[arg(default_value = "mapit")]
+        name: String,
+    },
+}
+
+/// How chatty a command should be.
+#[derive(Clone, Copy, Debug)]
+pub struct Verbosity {
+    /// No progress bars or summaries.
+    pub quiet: bool,
+    /// Extra detail level.
+    pub verbose: u8,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let v = Verbosity { quiet: cli.quiet, verbose: cli.verbose };
+    let result = match cli.command {
+        Command::Bev(args) => bev_cmd::run(args, v),
+        Command::Demo(args) => demo::run(args, v),
+        Command::Style { name } => match name.as_str() {
+            "mapit" => Ok(print!("{}", mapit_bev::style::MAPIT_TOML)).map(|_| true),
+            "mia-2024" | "mia" => Ok(print!("{}", mapit_bev::style::MIA_2024_TOML)).map(|_| true),
+            other => Err(anyhow::anyhow!("unknown style {other:?} (built in: mapit, mia-2024)")),
+        },
+    };
+    match result {
+        Ok(true) => ExitCode::SUCCESS,
+        // Ran to the end, but some items failed (already reported).
+        Ok(false) => ExitCode::from(1),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

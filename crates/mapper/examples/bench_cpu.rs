@@ -1,0 +1,126 @@
+//! Times the CPU backend on the full-size ViT-B/14 model at 512×512 with
+//! random weights generated here (no checkpoint needed).
+//!
+//! ```text
+//! cargo run --release -p mapit-mapper --example bench_cpu -- [--runs N] [--torch]
+//! ```
+//!
+//! `--torch` also runs `tests/mapper_reference/reference.py bench` (needs
+//! Python with torch) with the same thread count, for comparison.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use mapit_mapper::config::Need;
+use mapit_mapper::{CpuBackend, MapperConfig, ModelCamera, Tensor, Weights};
+
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    fn normal(&mut self) -> f32 {
+        // Sum of uniforms: cheap and good enough for benchmark weights.
+        (0..4).map(|_| self.next()).sum::<f32>() - 2.0
+    }
+}
+
+fn random_weights(config: &MapperConfig) -> Weights {
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let mut tensors = BTreeMap::new();
+    for (name, shape, need) in config.expected_tensors() {
+        if need == Need::Optional {
+            continue;
+        }
+        let n: usize = shape.iter().product();
+        let fan_in = if shape.len() >= 2 { n / shape[0] } else { 1 };
+        let data: Vec<f32> = (0..n)
+            .map(|_| {
+                if name.ends_with("running_var") {
+                    0.5 + rng.next()
+                } else if shape.len() >= 2 && !name.contains("token") && !name.contains("pos_embed")
+                {
+                    rng.normal() / (fan_in as f32).sqrt()
+                } else {
+                    0.2 * rng.normal()
+                        + if name.ends_with("weight") || name.ends_with("gamma") {
+                            1.0
+                        } else {
+                            0.0
+                        }
+                }
+            })
+            .collect();
+        tensors.insert(name, Tensor::new(shape, data).expect("sized"));
+    }
+    Weights::from_tensors(tensors).expect("weights built from the expected list")
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let runs = args
+        .iter()
+        .position(|a| a == "--runs")
+        .and_then(|i| args.get(i + 1)?.parse().ok())
+        .unwrap_or(3);
+    let torch = args.iter().any(|a| a == "--torch");
+
+    let t = Instant::now();
+    let weights = random_weights(&MapperConfig::vit_b14());
+    let model = CpuBackend::new(&weights);
+    println!("built ViT-B/14 model in {:.2} s", t.elapsed().as_secs_f64());
+
+    let mut rng = Rng(42);
+    let image = Tensor::new(
+        vec![3, 512, 512],
+        (0..3 * 512 * 512).map(|_| rng.next()).collect(),
+    )
+    .expect("sized");
+    let camera = ModelCamera {
+        width: 512,
+        height: 512,
+        fx: 400.0,
+        fy: 400.0,
+        cx: 255.5,
+        cy: 255.5,
+    };
+    let threads = mapit_mapper::ops::par::threads();
+    let mut times = Vec::new();
+    for i in 0..=runs {
+        let t = Instant::now();
+        let p = model.forward(&image, &camera).expect("valid input");
+        let dt = t.elapsed().as_secs_f64();
+        std::hint::black_box(&p);
+        if i > 0 {
+            times.push(dt);
+        }
+        println!("{} {dt:.3} s", if i == 0 { "warm-up" } else { "run" });
+    }
+    let min = times.iter().copied().fold(f64::INFINITY, f64::min);
+    let mean = times.iter().sum::<f64>() / times.len().max(1) as f64;
+    println!("mapit CPU, {threads} threads, ViT-B 512x512: min {min:.3} s, mean {mean:.3} s over {runs} runs");
+    if torch {
+        let script = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/mapper_reference/reference.py"
+        );
+        let status = std::process::Command::new("python3")
+            .args([
+                script,
+                "bench",
+                "--threads",
+                &threads.to_string(),
+                "--runs",
+                &runs.to_string(),
+            ])
+            .status();
+        if let Err(e) = status {
+            eprintln!("could not run the torch reference: {e}");
+        }
+    }
+}

@@ -1,0 +1,249 @@
+//! The CPU backend: runs the whole model on a [`Preprocessed`] image.
+
+use crate::config::MapperConfig;
+use crate::decoder::Decoder;
+use crate::ops::activation::sigmoid;
+use crate::ops::matmul::{gemm, Bias, MatRef, PackedB};
+use crate::ops::resize::nearest_index;
+use crate::preprocess::{ModelCamera, Preprocessed};
+use crate::projection::{self, Map};
+use crate::tensor::Tensor;
+use crate::vit::{tensor, Vit};
+use crate::weights::Weights;
+
+const MEAN: [f32; 3] = [0.485, 0.456, 0.406];
+const STD: [f32; 3] = [0.229, 0.224, 0.225];
+
+/// Why a forward pass could not run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ForwardError {
+    /// The image tensor is not `(3, H, W)` or disagrees with the camera.
+    #[error(
+        "image tensor has shape {shape:?}; expected (3, {height}, {width}) to match the camera"
+    )]
+    Shape {
+        /// Shape given.
+        shape: Vec<usize>,
+        /// Camera height.
+        height: usize,
+        /// Camera width.
+        width: usize,
+    },
+    /// The image is smaller than one patch.
+    #[error("image {width}×{height} is smaller than one {patch}×{patch} patch")]
+    TooSmall {
+        /// Width.
+        width: usize,
+        /// Height.
+        height: usize,
+        /// Patch size.
+        patch: usize,
+    },
+}
+
+/// Everything one forward pass produces. Tensors use PyTorch's layouts.
+#[derive(Debug, Clone)]
+pub struct Prediction {
+    /// Per-class probabilities (sigmoid), `(classes, Z, X)` with row 0 the
+    /// farthest and column `X/2` on the camera axis.
+    pub probabilities: Tensor,
+    /// Logits before the sigmoid, `(classes, Z, X)`.
+    pub logits: Tensor,
+    /// Camera frustum, `Z × X` row-major (last Cartesian column dropped).
+    pub valid: Vec<bool>,
+    /// The image as the ViT sees it: nearest-resized to a multiple of the
+    /// patch size and normalised, `(3, hp·p, wp·p)`.
+    pub network_input: Tensor,
+    /// Projected image features, `(latent, hp, wp)`.
+    pub image_features: Tensor,
+    /// Scale-classifier logits, `(hp, wp, bins)`.
+    pub scale_logits: Tensor,
+    /// Polar features, `(latent, Z, wp)`.
+    pub polar_features: Tensor,
+    /// BEV features before the crop, `(latent, Z, X + 1)`.
+    pub bev_features: Tensor,
+    /// The camera rescaled to the feature grid.
+    pub feature_camera: ModelCamera,
+}
+
+/// The model, with weights packed for the CPU.
+#[derive(Debug, Clone)]
+pub struct CpuBackend {
+    config: MapperConfig,
+    vit: Vit,
+    feat_projection: PackedB,
+    feat_bias: Vec<f32>,
+    scale_classifier: PackedB,
+    scale_bias: Vec<f32>,
+    decoder: Decoder,
+}
+
+fn chw_from_hwc(m: &Map) -> Tensor {
+    let mut out = vec![0.0f32; m.data.len()];
+    for p in 0..m.h * m.w {
+        for c in 0..m.c {
+            out[c * m.h * m.w + p] = m.data[p * m.c + c];
+        }
+    }
+    Tensor::new(vec![m.c, m.h, m.w], out).expect("sized from the map")
+}
+
+impl CpuBackend {
+    /// Packs validated weights (folds BatchNorm, lays out GEMM operands).
+    pub fn new(weights: &Weights) -> Self {
+        let config = weights.config().clone();
+        let (l, e, s) = (
+            config.latent_dim,
+            config.vit.embed_dim,
+            config.num_scale_bins,
+        );
+        let fp = tensor(weights, "image_encoder.feat_projection.weight");
+        let sc = tensor(weights, "scale_classifier.weight");
+        Self {
+            vit: Vit::new(weights),
+            feat_projection: PackedB::from_nk(fp.data(), l, e),
+            feat_bias: tensor(weights, "image_encoder.feat_projection.bias")
+                .data()
+                .to_vec(),
+            scale_classifier: PackedB::from_nk(sc.data(), s, l),
+            scale_bias: tensor(weights, "scale_classifier.bias").data().to_vec(),
+            decoder: Decoder::new(weights, &config),
+            config,
+        }
+    }
+
+    /// The model configuration.
+    pub fn config(&self) -> &MapperConfig {
+        &self.config
+    }
+
+    /// Runs the model on a preprocessed image.
+    pub fn predict(&self, input: &Preprocessed) -> Result<Prediction, ForwardError> {
+        self.forward(&input.image, &input.camera)
+    }
+
+    /// Runs the model on a `(3, H, W)` RGB image in [0, 1] (not normalised)
+    /// and its camera.
+    pub fn forward(
+        &self,
+        image: &Tensor,
+        camera: &ModelCamera,
+    ) -> Result<Prediction, ForwardError> {
+        let (h, w) = (camera.height, camera.width);
+        if image.shape() != [3, h, w] {
+            return Err(ForwardError::Shape {
+                shape: image.shape().to_vec(),
+                height: h,
+                width: w,
+            });
+        }
+        let p = self.config.vit.patch_size;
+        let (hp, wp) = (h / p, w / p);
+        if hp == 0 || wp == 0 {
+            return Err(ForwardError::TooSmall {
+                width: w,
+                height: h,
+                patch: p,
+            });
+        }
+        // Nearest resize to a multiple of the patch, then ImageNet norm.
+        let (nh, nw) = (hp * p, wp * p);
+        let src = image.data();
+        let mut x = vec![0.0f32; 3 * nh * nw];
+        for c in 0..3 {
+            for y in 0..nh {
+                let sy = nearest_index(y, h, nh);
+                for xx in 0..nw {
+                    let v = src[c * h * w + sy * w + nearest_index(xx, w, nw)];
+                    x[c * nh * nw + y * nw + xx] = (v - MEAN[c]) / STD[c];
+                }
+            }
+        }
+        let tokens = self.vit.forward(&x, hp, wp);
+        let network_input = Tensor::new(vec![3, nh, nw], x).expect("sized above");
+
+        let (e, l, s) = (
+            self.config.vit.embed_dim,
+            self.config.latent_dim,
+            self.config.num_scale_bins,
+        );
+        let np = hp * wp;
+        let mut feats = vec![0.0f32; np * l];
+        gemm(
+            MatRef {
+                data: &tokens,
+                m: np,
+                stride: e,
+            },
+            &self.feat_projection,
+            Bias::Col(&self.feat_bias),
+            &mut feats,
+            l,
+        );
+        let mut scales = vec![0.0f32; np * s];
+        gemm(
+            MatRef {
+                data: &feats,
+                m: np,
+                stride: l,
+            },
+            &self.scale_classifier,
+            Bias::Col(&self.scale_bias),
+            &mut scales,
+            s,
+        );
+        let features = Map {
+            h: hp,
+            w: wp,
+            c: l,
+            data: feats,
+        };
+        let scales = Map {
+            h: hp,
+            w: wp,
+            c: s,
+            data: scales,
+        };
+
+        // MIA rescales both axes by wp/W.
+        let k = wp as f64 / w as f64;
+        let fcam = camera.scaled(k, k, wp, hp);
+        let bev_cfg = &self.config.bev;
+        let polar = projection::polar(&features, &scales, fcam.fy as f32, bev_cfg);
+        let (bev, valid_full) =
+            projection::cartesian(&polar, fcam.fx as f32, fcam.cx as f32, bev_cfg);
+
+        // Drop the last column (x = +x_max) before decoding.
+        let (nz, nxf) = (bev.h, bev.w);
+        let nx = nxf - 1;
+        let mut cropped = Vec::with_capacity(nz * nx * l);
+        let mut valid = Vec::with_capacity(nz * nx);
+        for r in 0..nz {
+            cropped.extend_from_slice(&bev.data[r * nxf * l..(r * nxf + nx) * l]);
+            valid.extend_from_slice(&valid_full[r * nxf..r * nxf + nx]);
+        }
+        let logits_map = self.decoder.forward(&Map {
+            h: nz,
+            w: nx,
+            c: l,
+            data: cropped,
+        });
+        let logits = chw_from_hwc(&logits_map);
+        let probabilities = Tensor::new(
+            logits.shape().to_vec(),
+            logits.data().iter().map(|&v| sigmoid(v)).collect(),
+        )
+        .expect("same shape");
+        Ok(Prediction {
+            probabilities,
+            logits,
+            valid,
+            network_input,
+            image_features: chw_from_hwc(&features),
+            scale_logits: Tensor::new(vec![hp, wp, s], scales.data).expect("sized above"),
+            polar_features: chw_from_hwc(&polar),
+            bev_features: chw_from_hwc(&bev),
+            feature_camera: fcam,
+        })
+    }
+}

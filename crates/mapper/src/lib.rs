@@ -1,0 +1,58 @@
+//! Inference of the Map It Anywhere "Mapper" model: one street-level photo
+//! in, a 100×100 bird's-eye-view semantic map (0.5 m cells, 50 m ahead,
+//! 25 m to each side) out.
+//!
+//! # Data flow
+//!
+//! 1. [`Weights`] loads a PyTorch Lightning checkpoint (a torch ZIP archive
+//!    read by [`zip`] and [`pickle`]) or a [`safetensors`] file, and checks
+//!    every tensor against the [`MapperConfig`] derived from the shapes
+//!    (ViT-B/14, ViT-S/14, or a reduced test model). [`convert`] turns a
+//!    checkpoint into safetensors.
+//! 2. [`preprocess()`] takes a decoded RGB8 photo, its PINHOLE [`Camera`] and
+//!    optional [`Gravity`] angles, and produces a [`Preprocessed`] image:
+//!    gravity-aligned, resized to 512 on the long side, padded to a square.
+//! 3. [`CpuBackend`] runs the network: DINOv2 ViT ([`vit`]), the polar and
+//!    Cartesian projections ([`projection`]) and the BEV decoder
+//!    ([`decoder`]), returning a [`Prediction`] with probabilities, logits,
+//!    the frustum mask and all intermediates.
+//!
+//! ```no_run
+//! use mapit_mapper::{preprocess, Camera, CpuBackend, Gravity, PreprocessOptions, Weights};
+//! # fn run(bytes: &[u8], rgb: &[u8]) -> Result<(), Box<dyn std::error::Error>> {
+//! let weights = Weights::from_bytes(bytes)?;
+//! let model = CpuBackend::new(&weights);
+//! let camera = Camera { width: 1024, height: 768, fx: 995.5, fy: 995.5, cx: 512.0, cy: 384.0 };
+//! let input = preprocess(rgb, 1024, 768, &camera, Some(Gravity { roll: 1.5, pitch: -3.0 }), &PreprocessOptions::default())?;
+//! let prediction = model.predict(&input)?;
+//! let road = &prediction.probabilities.data()[..100 * 100];
+//! # Ok(()) }
+//! ```
+//!
+//! Image decoding is the caller's job; nothing here does I/O, so the crate
+//! builds for `wasm32-unknown-unknown` (without the default `parallel`
+//! feature, which runs matrix products on rayon).
+#![warn(missing_docs)]
+
+pub mod config;
+pub mod cpu;
+pub mod decoder;
+pub mod dtype;
+pub mod ops;
+pub mod pickle;
+pub mod preprocess;
+pub mod projection;
+pub mod safetensors;
+pub mod tensor;
+pub mod vit;
+pub mod weights;
+pub mod zip;
+
+pub use config::{BevConfig, DecoderConfig, MapperConfig, VitConfig};
+pub use cpu::{CpuBackend, ForwardError, Prediction};
+pub use preprocess::{
+    preprocess, Camera, Gravity, ModelCamera, PreprocessError, PreprocessOptions, Preprocessed,
+};
+pub use safetensors::StoreAs;
+pub use tensor::Tensor;
+pub use weights::{convert, Mismatch, Misshapen, Weights, WeightsError};
