@@ -36,7 +36,10 @@ pub struct Placement {
 impl Placement {
     /// The exact placement: camera at the centre of pixel (112, 112).
     pub fn exact() -> Placement {
-        Placement { camera_px: [112.5, 112.5], px_per_m: [2.0, 2.0] }
+        Placement {
+            camera_px: [112.5, 112.5],
+            px_per_m: [2.0, 2.0],
+        }
     }
 
     /// MIA's placement for a camera at `p` looking `heading` degrees
@@ -51,24 +54,44 @@ impl Placement {
         // MapMachine's zoom makes one canvas pixel 0.5 m of a sphere whose
         // circumference is MM_EQUATOR, at the box's central latitude.
         let ratio = MM_EQUATOR * lat_c.to_radians().cos() / (0.5 * 360.0);
-        let merc = |lat: f64| (std::f64::consts::FRAC_PI_4 + lat.to_radians() / 2.0).tan().ln().to_degrees();
+        let merc = |lat: f64| {
+            (std::f64::consts::FRAC_PI_4 + lat.to_radians() / 2.0)
+                .tan()
+                .ln()
+                .to_degrees()
+        };
         let w = (ratio * (right - left)).trunc();
         let hh = (ratio * (merc(top) - merc(bottom))).trunc();
-        let cam = [ratio * (p.lon - left), hh - ratio * (merc(p.lat) - merc(bottom))];
+        let cam = [
+            ratio * (p.lon - left),
+            hh - ratio * (merc(p.lat) - merc(bottom)),
+        ];
         let pivot = [w / 2.0, hh / 2.0];
         let (s, c) = (-heading).to_radians().sin_cos();
         let d = [cam[0] - pivot[0], cam[1] - pivot[1]];
-        let q = [pivot[0] + c * d[0] - s * d[1], pivot[1] + s * d[0] + c * d[1]];
+        let q = [
+            pivot[0] + c * d[0] - s * d[1],
+            pivot[1] + s * d[0] + c * d[1],
+        ];
         let side = w.min(hh);
-        let off = |len: f64| round_half_even((len - side) / 2.0) + round_half_even((side - SIZE) / 2.0);
+        let off =
+            |len: f64| round_half_even((len - side) / 2.0) + round_half_even((side - SIZE) / 2.0);
         let (m, nn) = radii_of_curvature(p.lat);
         let sphere_r = MM_EQUATOR / (2.0 * std::f64::consts::PI);
         let k = 2.0 * sphere_r * lat_c.to_radians().cos() / p.lat.to_radians().cos();
-        Placement { camera_px: [q[0] - off(w), q[1] - off(hh)], px_per_m: [k / nn, k / m] }
+        Placement {
+            camera_px: [q[0] - off(w), q[1] - off(hh)],
+            px_per_m: [k / nn, k / m],
+        }
     }
 
     /// The placement a style asks for.
-    pub fn for_style(placement: CameraPlacement, p: LatLon, heading: f64, zone: UtmZone) -> Placement {
+    pub fn for_style(
+        placement: CameraPlacement,
+        p: LatLon,
+        heading: f64,
+        zone: UtmZone,
+    ) -> Placement {
         match placement {
             CameraPlacement::Exact => Placement::exact(),
             CameraPlacement::MiaCrop => Placement::mia(p, heading, zone),
@@ -77,14 +100,23 @@ impl Placement {
 
     /// The map from scene pixels (of `frame`) to mask pixels, for a camera at
     /// scene point `cam_scene` and geographic position `p`.
-    pub fn transform(&self, frame: &LocalFrame, p: LatLon, cam_scene: [f64; 2], heading: f64) -> Transform {
+    pub fn transform(
+        &self,
+        frame: &LocalFrame,
+        p: LatLon,
+        cam_scene: [f64; 2],
+        heading: f64,
+    ) -> Transform {
         // Scene px → frame metres: (x/2, −y/2). Frame metres → pose-local
         // metres: the inverse of the frame's Jacobian at p. Local metres →
         // unrotated mask px: (kx·east, −ky·north). Then the heading rotation
         // (clockwise on screen by −heading).
         let j = frame.local_basis(p);
         let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-        let a = [[j[1][1] / det, -j[0][1] / det], [-j[1][0] / det, j[0][0] / det]];
+        let a = [
+            [j[1][1] / det, -j[0][1] / det],
+            [-j[1][0] / det, j[0][0] / det],
+        ];
         let s = [[0.5, 0.0], [0.0, -0.5]];
         let k = [[self.px_per_m[0], 0.0], [0.0, -self.px_per_m[1]]];
         let (sn, cs) = (-heading).to_radians().sin_cos();
@@ -105,8 +137,14 @@ impl Placement {
 
 fn mul(a: [[f64; 2]; 2], b: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
     [
-        [a[0][0] * b[0][0] + a[0][1] * b[1][0], a[0][0] * b[0][1] + a[0][1] * b[1][1]],
-        [a[1][0] * b[0][0] + a[1][1] * b[1][0], a[1][0] * b[0][1] + a[1][1] * b[1][1]],
+        [
+            a[0][0] * b[0][0] + a[0][1] * b[1][0],
+            a[0][0] * b[0][1] + a[0][1] * b[1][1],
+        ],
+        [
+            a[1][0] * b[0][0] + a[1][1] * b[1][0],
+            a[1][0] * b[0][1] + a[1][1] * b[1][1],
+        ],
     ]
 }
 
@@ -136,7 +174,12 @@ mod tests {
 
     #[test]
     fn mia_camera_lands_within_a_pixel_of_the_centre() {
-        for (lat, lon) in [(40.44, -79.99), (43.73, 7.42), (40.78, -73.97), (60.17, 24.94)] {
+        for (lat, lon) in [
+            (40.44, -79.99),
+            (43.73, 7.42),
+            (40.78, -73.97),
+            (60.17, 24.94),
+        ] {
             let p = LatLon::new(lat, lon);
             for heading in [0.0, 37.0, 90.0, 211.0] {
                 let pl = Placement::mia(p, heading, UtmZone::containing(p));
@@ -158,8 +201,15 @@ mod tests {
         let cam = [c[0] * 2.0, -c[1] * 2.0];
         let t = Placement::exact().transform(&frame, p, cam, 90.0);
         // A point 10 m east of the camera, in scene px.
-        let mut pt = [tiny_skia::Point::from_xy((cam[0] + 20.0) as f32, cam[1] as f32)];
+        let mut pt = [tiny_skia::Point::from_xy(
+            (cam[0] + 20.0) as f32,
+            cam[1] as f32,
+        )];
         t.map_points(&mut pt);
-        assert!((pt[0].x - 112.5).abs() < 0.05 && (pt[0].y - 92.5).abs() < 0.05, "{:?}", pt[0]);
+        assert!(
+            (pt[0].x - 112.5).abs() < 0.05 && (pt[0].y - 92.5).abs() < 0.05,
+            "{:?}",
+            pt[0]
+        );
     }
 }

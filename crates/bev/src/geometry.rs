@@ -5,7 +5,9 @@
 //! and translate it, so strokes can be expanded to outlines once per city
 //! instead of once per mask.
 
-use tiny_skia::{LineCap, LineJoin, Path, PathBuilder, PathSegment, Point, Stroke, StrokeDash, Transform};
+use tiny_skia::{
+    LineCap, LineJoin, Path, PathBuilder, PathSegment, Point, Stroke, StrokeDash, Transform,
+};
 
 use crate::style::{Cap, Join};
 
@@ -85,12 +87,19 @@ impl Line {
             (len > 1e-6).then(|| (-dy / len, dx / len))
         };
         let segs = if self.closed { n } else { n - 1 };
-        let normals: Vec<(f32, f32)> =
-            (0..segs).map(|i| seg_normal(i).unwrap_or((0.0, 0.0))).collect();
+        let normals: Vec<(f32, f32)> = (0..segs)
+            .map(|i| seg_normal(i).unwrap_or((0.0, 0.0)))
+            .collect();
         let mut out = Vec::with_capacity(n + 4);
         for i in 0..n {
             let p = self.pts[i];
-            let prev = if i > 0 { Some(normals[i - 1]) } else if self.closed { Some(normals[segs - 1]) } else { None };
+            let prev = if i > 0 {
+                Some(normals[i - 1])
+            } else if self.closed {
+                Some(normals[segs - 1])
+            } else {
+                None
+            };
             let next = if i < segs { Some(normals[i]) } else { None };
             match (prev, next) {
                 (Some(a), Some(b)) => {
@@ -113,7 +122,10 @@ impl Line {
                 (None, None) => out.push(p),
             }
         }
-        Line { pts: out, closed: self.closed }
+        Line {
+            pts: out,
+            closed: self.closed,
+        }
     }
 }
 
@@ -236,7 +248,11 @@ pub fn reverse_path(path: &Path) -> Option<Path> {
     let mut contours: Vec<Contour> = Vec::new();
     for seg in path.segments() {
         match seg {
-            PathSegment::MoveTo(p) => contours.push(Contour { start: p, segs: Vec::new(), closed: false }),
+            PathSegment::MoveTo(p) => contours.push(Contour {
+                start: p,
+                segs: Vec::new(),
+                closed: false,
+            }),
             PathSegment::Close => {
                 if let Some(c) = contours.last_mut() {
                     c.closed = true;
@@ -255,7 +271,9 @@ pub fn reverse_path(path: &Path) -> Option<Path> {
         let mut ends = vec![c.start];
         for s in &c.segs {
             ends.push(match *s {
-                PathSegment::LineTo(p) | PathSegment::QuadTo(_, p) | PathSegment::CubicTo(_, _, p) => p,
+                PathSegment::LineTo(p)
+                | PathSegment::QuadTo(_, p)
+                | PathSegment::CubicTo(_, _, p) => p,
                 _ => unreachable!("only drawing segments are kept"),
             });
         }
@@ -280,7 +298,10 @@ pub fn reverse_path(path: &Path) -> Option<Path> {
 /// Appends `path` mapped through `ts` to `pb`, without allocating.
 pub fn push_transformed(pb: &mut PathBuilder, path: &Path, ts: &Transform) {
     let map = |p: Point| {
-        Point::from_xy(ts.sx * p.x + ts.kx * p.y + ts.tx, ts.ky * p.x + ts.sy * p.y + ts.ty)
+        Point::from_xy(
+            ts.sx * p.x + ts.kx * p.y + ts.tx,
+            ts.ky * p.x + ts.sy * p.y + ts.ty,
+        )
     };
     for seg in path.segments() {
         match seg {
@@ -320,13 +341,23 @@ mod tests {
         assert_eq!(l.pts, vec![pt(0.0, 3.0), pt(10.0, 3.0)]);
         // A right-angle corner keeps the distance to both legs.
         let l = Line::new(vec![pt(0.0, 0.0), pt(10.0, 0.0), pt(10.0, 10.0)], false).offset(2.0);
-        assert!((l.pts[1].x - 8.0).abs() < 1e-5 && (l.pts[1].y - 2.0).abs() < 1e-5, "{:?}", l.pts);
+        assert!(
+            (l.pts[1].x - 8.0).abs() < 1e-5 && (l.pts[1].y - 2.0).abs() < 1e-5,
+            "{:?}",
+            l.pts
+        );
     }
 
     #[test]
     fn rings_drop_the_repeated_vertex_and_orient() {
         let r = Line::new(
-            vec![pt(0.0, 0.0), pt(0.0, 10.0), pt(10.0, 10.0), pt(10.0, 0.0), pt(0.0, 0.0)],
+            vec![
+                pt(0.0, 0.0),
+                pt(0.0, 10.0),
+                pt(10.0, 10.0),
+                pt(10.0, 0.0),
+                pt(0.0, 0.0),
+            ],
             true,
         );
         assert_eq!(r.pts.len(), 4);
@@ -339,7 +370,12 @@ mod tests {
     #[test]
     fn reversing_a_stroke_outline_flips_its_area_only() {
         let l = Line::new(vec![pt(0.0, 0.0), pt(10.0, 0.0), pt(10.0, 10.0)], false);
-        let spec = StrokeSpec { width: 4.0, cap: Cap::Round, join: Join::Round, dash: None };
+        let spec = StrokeSpec {
+            width: 4.0,
+            cap: Cap::Round,
+            join: Join::Round,
+            dash: None,
+        };
         let o = stroke_outline(&l, &spec).unwrap();
         let r = reverse_path(&o).unwrap();
         assert!((path_area2(&o) + path_area2(&r)).abs() < 1e-3);

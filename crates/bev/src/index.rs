@@ -31,7 +31,12 @@ impl GridIndex {
         }
         let cols = (((x1 - x0) / CELL_PX).ceil() as usize).clamp(1, 1 << 14);
         let rows = (((y1 - y0) / CELL_PX).ceil() as usize).clamp(1, 1 << 14);
-        let mut g = GridIndex { origin: (x0, y0), cols, rows, cells: vec![Vec::new(); cols * rows] };
+        let mut g = GridIndex {
+            origin: (x0, y0),
+            cols,
+            rows,
+            cells: vec![Vec::new(); cols * rows],
+        };
         for (i, b) in bounds.iter().enumerate() {
             let (c0, r0, c1, r1) = g.cell_range(b.left(), b.top(), b.right(), b.bottom());
             for r in r0..=r1 {
@@ -44,8 +49,10 @@ impl GridIndex {
     }
 
     fn cell_range(&self, x0: f32, y0: f32, x1: f32, y1: f32) -> (usize, usize, usize, usize) {
-        let cx = |x: f32| (((x - self.origin.0) / CELL_PX).floor().max(0.0) as usize).min(self.cols - 1);
-        let cy = |y: f32| (((y - self.origin.1) / CELL_PX).floor().max(0.0) as usize).min(self.rows - 1);
+        let cx =
+            |x: f32| (((x - self.origin.0) / CELL_PX).floor().max(0.0) as usize).min(self.cols - 1);
+        let cy =
+            |y: f32| (((y - self.origin.1) / CELL_PX).floor().max(0.0) as usize).min(self.rows - 1);
         (cx(x0), cy(y0), cx(x1), cy(y1))
     }
 

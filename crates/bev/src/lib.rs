@@ -34,6 +34,7 @@
 #![warn(missing_docs)]
 
 pub mod camera;
+pub mod coverage;
 pub mod geometry;
 pub mod index;
 pub mod preview;
@@ -44,7 +45,7 @@ pub mod tags;
 pub mod visibility;
 
 pub use mapit_core::{BevMask, Pose};
-pub use render::{BevRenderer, CityError, RenderError, Scratch};
+pub use render::{BevRenderer, CityError, Rasterizer, RenderError, Scratch};
 pub use scene::{Scene, SceneStats, Shape};
 pub use style::{DrivingSide, Options, Style, StyleError};
 pub use visibility::visibility_mask;

@@ -23,7 +23,11 @@ pub fn preview_png(mask: &BevMask, visibility: Option<&VisibilityMask>, title: &
     let stride = (side + LEGEND_W) as usize * 4;
     for r in 0..MASK_SIZE {
         for c in 0..MASK_SIZE {
-            let mut px = [rgb[(r * MASK_SIZE + c) * 3], rgb[(r * MASK_SIZE + c) * 3 + 1], rgb[(r * MASK_SIZE + c) * 3 + 2]];
+            let mut px = [
+                rgb[(r * MASK_SIZE + c) * 3],
+                rgb[(r * MASK_SIZE + c) * 3 + 1],
+                rgb[(r * MASK_SIZE + c) * 3 + 2],
+            ];
             if visibility.is_some_and(|v| !v.is_visible(r, c)) {
                 // Hidden: blend halfway to a neutral grey so classes stay
                 // legible.
@@ -63,7 +67,13 @@ pub fn preview_png(mask: &BevMask, visibility: Option<&VisibilityMask>, title: &
     pb.close();
     if let Some(path) = pb.finish() {
         paint.set_color_rgba8(220, 20, 60, 255);
-        pm.fill_path(&path, &paint, tiny_skia::FillRule::Winding, Transform::identity(), None);
+        pm.fill_path(
+            &path,
+            &paint,
+            tiny_skia::FillRule::Winding,
+            Transform::identity(),
+            None,
+        );
     }
 
     let x0 = side as i32 + 10;
@@ -76,13 +86,24 @@ pub fn preview_png(mask: &BevMask, visibility: Option<&VisibilityMask>, title: &
             pm.fill_rect(rect, &paint, Transform::identity(), None);
         }
         let used = BevClass::MAPPER.contains(class);
-        let label = if used { class.name().to_string() } else { format!("{} (unused)", class.name()) };
-        draw_text(&mut pm, x0 + 20, y + 3, &label, if used { [0, 0, 0] } else { [120, 120, 120] });
+        let label = if used {
+            class.name().to_string()
+        } else {
+            format!("{} (unused)", class.name())
+        };
+        draw_text(
+            &mut pm,
+            x0 + 20,
+            y + 3,
+            &label,
+            if used { [0, 0, 0] } else { [120, 120, 120] },
+        );
     }
     if visibility.is_some() {
         draw_text(&mut pm, x0, 34 + 9 * 20 + 6, "shaded: hidden", [90, 90, 90]);
     }
-    pm.encode_png().expect("encoding an in-memory pixmap cannot fail")
+    pm.encode_png()
+        .expect("encoding an in-memory pixmap cannot fail")
 }
 
 /// 5×7 glyphs, one row per byte (bit 4 is the leftmost column).

@@ -8,6 +8,7 @@ use thiserror::Error;
 use tiny_skia::{FillRule, Mask, PathBuilder, Rect, Transform};
 
 use crate::camera::Placement;
+use crate::coverage::Coverage;
 use crate::geometry::push_transformed;
 use crate::index::GridIndex;
 use crate::scene::{Scene, PX_PER_M};
@@ -41,9 +42,27 @@ pub enum CityError {
     Empty,
 }
 
+/// How shapes are turned into pixel coverage.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Rasterizer {
+    /// Exact-area coverage accumulation ([`crate::coverage`]); a pixel is
+    /// set where coverage exceeds half an 8-bit alpha step, as cairo's
+    /// `alpha != 0` in MIA. The default: several times faster.
+    #[default]
+    Coverage,
+    /// tiny-skia's anti-aliased fill (4× supersampled), any coverage. The
+    /// reference the fast path is tested against.
+    TinySkia,
+}
+
+/// Coverage above which a pixel counts as touched: half of one step of an
+/// 8-bit alpha channel, i.e. what rounds to a non-zero alpha in cairo.
+const TOUCHED: f32 = 0.5 / 255.0;
+
 /// A city's OSM data styled, projected and indexed once, ready to render
 /// any number of poses.
 pub struct BevRenderer {
+    rasterizer: Rasterizer,
     scene: Scene,
     index: GridIndex,
     bounds: Vec<Rect>,
@@ -56,7 +75,7 @@ pub struct BevRenderer {
 pub struct Scratch {
     masks: Vec<Mask>,
     paths: Vec<PathBuilder>,
-    planes: Vec<Vec<u8>>,
+    coverage: Coverage<NUM_CLASSES, 12>,
     ids: Vec<u32>,
 }
 
@@ -64,10 +83,12 @@ impl Default for Scratch {
     fn default() -> Self {
         Scratch {
             masks: (0..NUM_CLASSES)
-                .map(|_| Mask::new(MASK_SIZE as u32, MASK_SIZE as u32).expect("224×224 is a valid size"))
+                .map(|_| {
+                    Mask::new(MASK_SIZE as u32, MASK_SIZE as u32).expect("224×224 is a valid size")
+                })
                 .collect(),
             paths: (0..NUM_CLASSES).map(|_| PathBuilder::new()).collect(),
-            planes: vec![vec![0; MASK_SIZE * MASK_SIZE]; NUM_CLASSES],
+            coverage: Coverage::new(MASK_SIZE, MASK_SIZE),
             ids: Vec::new(),
         }
     }
@@ -89,6 +110,7 @@ impl BevRenderer {
         let index = GridIndex::new(&bounds);
         let origin = frame.origin();
         Ok(BevRenderer {
+            rasterizer: Rasterizer::default(),
             scene,
             index,
             bounds,
@@ -119,6 +141,11 @@ impl BevRenderer {
         self.zone = zone;
     }
 
+    /// Chooses the rasteriser (the default is [`Rasterizer::Coverage`]).
+    pub fn set_rasterizer(&mut self, r: Rasterizer) {
+        self.rasterizer = r;
+    }
+
     /// Renders one pose with fresh buffers.
     pub fn render(&self, pose: &Pose) -> Result<BevMask, RenderError> {
         self.render_with(pose, &mut Scratch::default())
@@ -145,41 +172,55 @@ impl BevRenderer {
         let placement = Placement::for_style(self.style.camera, p, pose.heading, self.zone);
         let ts = placement.transform(&self.scene.frame, p, cam, pose.heading);
 
-        for m in &mut scratch.masks {
-            m.clear();
-        }
-        for pb in &mut scratch.paths {
-            pb.clear();
-        }
-        self.index.query(cam[0] as f32, cam[1] as f32, REACH_PX, &mut scratch.ids);
+        self.index
+            .query(cam[0] as f32, cam[1] as f32, REACH_PX, &mut scratch.ids);
         let (x0, y0) = (cam[0] as f32 - REACH_PX, cam[1] as f32 - REACH_PX);
         let (x1, y1) = (cam[0] as f32 + REACH_PX, cam[1] as f32 + REACH_PX);
-        for &i in &scratch.ids {
-            let b = self.bounds[i as usize];
-            if b.right() < x0 || b.left() > x1 || b.bottom() < y0 || b.top() > y1 {
-                continue;
+        let near = scratch.ids.iter().map(|&i| i as usize).filter(|&i| {
+            let b = self.bounds[i];
+            !(b.right() < x0 || b.left() > x1 || b.bottom() < y0 || b.top() > y1)
+        });
+        let mut mask = BevMask::new();
+        match self.rasterizer {
+            Rasterizer::Coverage => {
+                for i in near {
+                    let shape = &self.scene.shapes[i];
+                    scratch
+                        .coverage
+                        .add_path(shape.class.channel(), &shape.path, &ts);
+                }
+                scratch.coverage.resolve(TOUCHED, mask.as_bytes_mut());
             }
-            let shape = &self.scene.shapes[i as usize];
-            push_transformed(&mut scratch.paths[shape.class.channel()], &shape.path, &ts);
-        }
-        // One fill per class: shapes are stored with positive winding, so
-        // the non-zero union of all of them is the union of their areas.
-        for (pb, mask) in scratch.paths.iter_mut().zip(&mut scratch.masks) {
-            if pb.is_empty() {
-                continue;
-            }
-            let builder = std::mem::take(pb);
-            if let Some(path) = builder.finish() {
-                mask.fill_path(&path, FillRule::Winding, true, Transform::identity());
-                *pb = path.clear();
-            }
-        }
-
-        // Any coverage at all counts, as MIA keys on alpha != 0.
-        let n = MASK_SIZE * MASK_SIZE;
-        for (plane, m) in scratch.planes.iter_mut().zip(&scratch.masks) {
-            for (o, &a) in plane.iter_mut().zip(m.data()) {
-                *o = (a != 0) as u8;
+            Rasterizer::TinySkia => {
+                for m in &mut scratch.masks {
+                    m.clear();
+                }
+                for pb in &mut scratch.paths {
+                    pb.clear();
+                }
+                for i in near {
+                    let shape = &self.scene.shapes[i];
+                    push_transformed(&mut scratch.paths[shape.class.channel()], &shape.path, &ts);
+                }
+                // One fill per class: shapes are stored with positive
+                // winding, so the non-zero union is the union of areas.
+                for (pb, mask) in scratch.paths.iter_mut().zip(&mut scratch.masks) {
+                    if pb.is_empty() {
+                        continue;
+                    }
+                    let builder = std::mem::take(pb);
+                    if let Some(path) = builder.finish() {
+                        mask.fill_path(&path, FillRule::Winding, true, Transform::identity());
+                        *pb = path.clear();
+                    }
+                }
+                // Any coverage at all counts, as MIA keys on alpha != 0.
+                let out = mask.as_bytes_mut();
+                for (c, m) in scratch.masks.iter().enumerate() {
+                    for (i, &a) in m.data().iter().enumerate() {
+                        out[i * NUM_CLASSES + c] = (a != 0) as u8;
+                    }
+                }
             }
         }
         for [a, b] in &self.style.subtract {
@@ -187,16 +228,9 @@ impl BevRenderer {
             if a == b {
                 continue;
             }
-            let pb = scratch.planes[b].clone();
-            for (x, y) in scratch.planes[a].iter_mut().zip(&pb) {
-                *x &= *y ^ 1;
+            for px in mask.as_bytes_mut().chunks_exact_mut(NUM_CLASSES) {
+                px[a] &= px[b] ^ 1;
             }
-        }
-        let mut mask = BevMask::new();
-        let out = mask.as_bytes_mut();
-        let p = &scratch.planes;
-        for (i, px) in out.chunks_exact_mut(NUM_CLASSES).enumerate().take(n) {
-            px.copy_from_slice(&[p[0][i], p[1][i], p[2][i], p[3][i], p[4][i], p[5][i], p[6][i], p[7][i], p[8][i]]);
         }
         Ok(mask)
     }

@@ -16,7 +16,9 @@ use mapit_core::{BevClass, LatLon, LocalFrame};
 use mapit_osm::{OsmData, Tags};
 use tiny_skia::{Path, Point, Rect};
 
-use crate::geometry::{area_path, disc, path_area2, reverse_path, stroke_outline, Line, StrokeSpec};
+use crate::geometry::{
+    area_path, disc, path_area2, reverse_path, stroke_outline, Line, StrokeSpec,
+};
 use crate::style::{
     Cap, DrivingSide, Inferred, Join, OpenRings, Options, RoadRule, Style, WayRule,
 };
@@ -101,7 +103,10 @@ enum Geometry {
     /// A way: one line, closed or not.
     Way(Line),
     /// An assembled area relation.
-    Area { outers: Vec<Line>, inners: Vec<Line> },
+    Area {
+        outers: Vec<Line>,
+        inners: Vec<Line>,
+    },
 }
 
 impl Scene {
@@ -140,7 +145,9 @@ impl Scene {
             }
         }
         for rel in &data.relations {
-            let Some(kind) = rel.tags.get("type") else { continue };
+            let Some(kind) = rel.tags.get("type") else {
+                continue;
+            };
             if !style.areas.relation_types.iter().any(|t| t == kind) {
                 continue;
             }
@@ -154,7 +161,10 @@ impl Scene {
                     .map(|r| Line::new(r.coords.iter().map(|c| b.project(*c)).collect(), r.closed))
                     .collect()
             };
-            let geom = Geometry::Area { outers: lines(&mp.outers), inners: lines(&mp.inners) };
+            let geom = Geometry::Area {
+                outers: lines(&mp.outers),
+                inners: lines(&mp.inners),
+            };
             if let Geometry::Area { outers, .. } = &geom {
                 if outers.is_empty() {
                     continue;
@@ -163,7 +173,11 @@ impl Scene {
             b.element(&rel.tags, &geom);
         }
         b.connectors();
-        Scene { frame, shapes: b.shapes, stats: b.stats }
+        Scene {
+            frame,
+            shapes: b.shapes,
+            stats: b.stats,
+        }
     }
 
     /// A frame centred on the data's extent.
@@ -196,7 +210,11 @@ impl Builder<'_> {
         // every shape is stored with positive (clockwise) winding: then
         // overlaps add up instead of cancelling.
         let Some(path) = path else { return };
-        let path = if path_area2(&path) < 0.0 { reverse_path(&path).unwrap_or(path) } else { path };
+        let path = if path_area2(&path) < 0.0 {
+            reverse_path(&path).unwrap_or(path)
+        } else {
+            path
+        };
         self.shapes.push(Shape { class, path });
     }
 
@@ -237,7 +255,12 @@ impl Builder<'_> {
             self.stroke_all(
                 BevClass::Building,
                 geom,
-                &StrokeSpec { width: outline, cap: Cap::Butt, join: Join::Round, dash: None },
+                &StrokeSpec {
+                    width: outline,
+                    cap: Cap::Butt,
+                    join: Join::Round,
+                    dash: None,
+                },
             );
         }
         let style = self.style;
@@ -287,7 +310,12 @@ impl Builder<'_> {
             self.fill(class, geom);
         }
         if let Some(width) = rule.stroke_px {
-            let spec = StrokeSpec { width, cap: rule.cap, join: rule.join, dash: rule.dash.clone() };
+            let spec = StrokeSpec {
+                width,
+                cap: rule.cap,
+                join: rule.join,
+                dash: rule.dash.clone(),
+            };
             self.stroke_all(class, geom, &spec);
         }
     }
@@ -347,7 +375,11 @@ impl Builder<'_> {
         let style = self.style;
         if let Some(border) = style.road_borders.iter().find(|r| r.condition.holds(&view)) {
             for s in &border.strokes {
-                let base = if s.offset_px != 0.0 { line.offset(s.offset_px) } else { line.clone() };
+                let base = if s.offset_px != 0.0 {
+                    line.offset(s.offset_px)
+                } else {
+                    line.clone()
+                };
                 let spec = StrokeSpec {
                     width: width_px + s.add_px,
                     cap: Cap::Butt,
@@ -358,9 +390,18 @@ impl Builder<'_> {
             }
         }
         if let Some(class) = class {
-            let spec = StrokeSpec { width: width_px, cap: Cap::Butt, join: Join::Round, dash: None };
+            let spec = StrokeSpec {
+                width: width_px,
+                cap: Cap::Butt,
+                join: Join::Round,
+                dash: None,
+            };
             self.push(class, stroke_outline(line, &spec));
-            let is_area = style.road_widths.area_keys.iter().any(|k| tags.contains_key(k));
+            let is_area = style
+                .road_widths
+                .area_keys
+                .iter()
+                .any(|k| tags.contains_key(k));
             if line.closed && is_area {
                 self.push(class, area_path(std::slice::from_ref(line), &[]));
             }
@@ -387,7 +428,10 @@ impl Builder<'_> {
                 DrivingSide::Left => "left",
             },
             Inferred::FromSides => {
-                match (side(tags.get("sidewalk:left")), side(tags.get("sidewalk:right"))) {
+                match (
+                    side(tags.get("sidewalk:left")),
+                    side(tags.get("sidewalk:right")),
+                ) {
                     (true, true) => "both",
                     (true, false) => "left",
                     (false, true) => "right",
@@ -420,11 +464,18 @@ impl Builder<'_> {
             // without painting past the narrow road's edges.
             let all_ends = ends.iter().all(|e| e.endpoint);
             let width = if all_ends && max == 2 {
-                ends.iter().map(|e| e.width_px).fold(f32::INFINITY, f32::min)
+                ends.iter()
+                    .map(|e| e.width_px)
+                    .fold(f32::INFINITY, f32::min)
             } else {
-                ends.iter().filter(|e| e.endpoint).map(|e| e.width_px).fold(0.0, f32::max)
+                ends.iter()
+                    .filter(|e| e.endpoint)
+                    .map(|e| e.width_px)
+                    .fold(0.0, f32::max)
             };
-            let Some(class) = ends.iter().find_map(|e| e.class) else { continue };
+            let Some(class) = ends.iter().find_map(|e| e.class) else {
+                continue;
+            };
             let pos = ends[0].pos;
             self.stats.connectors += 1;
             self.push(BevClass::Road, disc(pos, width / 2.0 + border));
@@ -438,7 +489,11 @@ impl Builder<'_> {
 fn parse_python_int(s: &str) -> Option<i64> {
     let t = s.trim();
     let digits = t.strip_prefix(['+', '-']).unwrap_or(t);
-    if digits.is_empty() || digits.starts_with('_') || digits.ends_with('_') || digits.contains("__") {
+    if digits.is_empty()
+        || digits.starts_with('_')
+        || digits.ends_with('_')
+        || digits.contains("__")
+    {
         return None;
     }
     if !digits.chars().all(|c| c.is_ascii_digit() || c == '_') {
@@ -455,9 +510,14 @@ fn parse_width(s: &str, units: bool) -> Option<f32> {
     if plain.is_some() || !units {
         return plain;
     }
-    let num_end = t.find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(t.len());
+    let num_end = t
+        .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .unwrap_or(t.len());
     let (num, unit) = t.split_at(num_end);
-    let v: f32 = num.parse().ok().filter(|v: &f32| v.is_finite() && *v > 0.0)?;
+    let v: f32 = num
+        .parse()
+        .ok()
+        .filter(|v: &f32| v.is_finite() && *v > 0.0)?;
     match unit.trim() {
         "m" => Some(v),
         "ft" => Some(v * 0.3048),

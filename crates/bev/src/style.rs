@@ -461,8 +461,13 @@ impl Style {
                 }
             }
             if let Some(d) = &w.dash {
-                if d.len() < 2 || d.len() % 2 != 0 || d.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
-                    return bad(format!("dash {d:?} needs an even number of non-negative lengths"));
+                if d.len() < 2
+                    || d.len() % 2 != 0
+                    || d.iter().any(|v| !(v.is_finite() && *v >= 0.0))
+                {
+                    return bad(format!(
+                        "dash {d:?} needs an even number of non-negative lengths"
+                    ));
                 }
             }
         }
@@ -485,7 +490,10 @@ mod tests {
         assert_eq!(mia.camera, CameraPlacement::MiaCrop);
         assert_eq!(mapit.camera, CameraPlacement::Exact);
         assert!(!mia.options.infer_sidewalks);
-        assert!(matches!(Style::builtin("nope"), Err(StyleError::Unknown(_))));
+        assert!(matches!(
+            Style::builtin("nope"),
+            Err(StyleError::Unknown(_))
+        ));
     }
 
     #[test]
@@ -498,7 +506,11 @@ mod tests {
         assert!(c.holds(&tags(&[("highway", "path"), ("surface", "gravel")])));
         assert!(!c.holds(&tags(&[("highway", "path")])));
         assert!(!c.holds(&tags(&[("highway", "road"), ("surface", "x")])));
-        assert!(!c.holds(&tags(&[("highway", "path"), ("surface", "x"), ("area", "yes")])));
+        assert!(!c.holds(&tags(&[
+            ("highway", "path"),
+            ("surface", "x"),
+            ("area", "yes")
+        ])));
     }
 
     #[test]

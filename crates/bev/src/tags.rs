@@ -37,11 +37,19 @@ pub struct TagList(pub Vec<(String, String)>);
 
 impl TagView for TagList {
     fn get(&self, key: &str) -> Option<&str> {
-        self.0.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
+        self.0
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
     }
 }
 
 /// Builds a [`TagList`] from string pairs.
 pub fn tags(pairs: &[(&str, &str)]) -> TagList {
-    TagList(pairs.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect())
+    TagList(
+        pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect(),
+    )
 }

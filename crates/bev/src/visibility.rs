@@ -30,7 +30,9 @@ pub fn visibility_mask(mask: &BevMask, seed: u64) -> VisibilityMask {
 pub fn visibility_from_buildings(building: &[u8], seed: u64) -> VisibilityMask {
     let is_building = |r: i32, c: i32| building[(r * N + c) as usize] != 0;
     let Some(robot) = start_pixel(&is_building) else {
-        return VisibilityMask { data: vec![HIDDEN; MASK_SIZE * MASK_SIZE] };
+        return VisibilityMask {
+            data: vec![HIDDEN; MASK_SIZE * MASK_SIZE],
+        };
     };
     let in_grid = |p: (i32, i32)| p.0 >= 0 && p.0 < N && p.1 >= 0 && p.1 < N;
     let clamp = |p: (i32, i32)| (p.0.clamp(0, N - 1), p.1.clamp(0, N - 1));
@@ -39,7 +41,8 @@ pub fn visibility_from_buildings(building: &[u8], seed: u64) -> VisibilityMask {
     let mut hits: Vec<(i32, i32)> = Vec::with_capacity(NUM_RAYS);
     let mut line = Vec::with_capacity(256);
     for k in 0..NUM_RAYS {
-        let theta = std::f64::consts::FRAC_PI_2 + k as f64 * std::f64::consts::PI / (NUM_RAYS - 1) as f64;
+        let theta =
+            std::f64::consts::FRAC_PI_2 + k as f64 * std::f64::consts::PI / (NUM_RAYS - 1) as f64;
         let end = (
             round_half_even(robot.0 as f64 + RAY_PX * theta.cos()),
             round_half_even(robot.1 as f64 + RAY_PX * theta.sin()),
@@ -91,7 +94,10 @@ pub fn visibility_from_buildings(building: &[u8], seed: u64) -> VisibilityMask {
     }
 
     shuffle(&mut free, seed);
-    if let Some(&start) = free.iter().find(|p| img[(p.0 * N + p.1) as usize] != VISIBLE) {
+    if let Some(&start) = free
+        .iter()
+        .find(|p| img[(p.0 * N + p.1) as usize] != VISIBLE)
+    {
         flood_fill(&mut img, start);
     }
     VisibilityMask { data: img }
@@ -167,7 +173,8 @@ fn flood_fill(img: &mut [u8], start: (i32, i32)) {
         img[i] = VISIBLE;
         for (dr, dc) in [(-1, 0), (1, 0), (0, -1), (0, 1)] {
             let (nr, nc) = (r + dr, c + dc);
-            if nr >= 0 && nr < N && nc >= 0 && nc < N && img[(nr * N + nc) as usize] == target {
+            if (0..N).contains(&nr) && (0..N).contains(&nc) && img[(nr * N + nc) as usize] == target
+            {
                 stack.push((nr, nc));
             }
         }
@@ -233,7 +240,10 @@ mod tests {
         }
         let v = visibility_from_buildings(&b, 7);
         assert!(v.is_visible(90, 111));
-        assert!(v.is_visible(66, 111) && !v.is_visible(64, 111), "4 px into the wall are visible");
+        assert!(
+            v.is_visible(66, 111) && !v.is_visible(64, 111),
+            "4 px into the wall are visible"
+        );
         assert!(!v.is_visible(40, 111), "behind the wall is hidden");
         assert!(v.is_visible(40, 40), "beside the wall is visible");
         assert_eq!(visibility_from_buildings(&b, 7), v, "deterministic");

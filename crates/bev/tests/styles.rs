@@ -7,7 +7,10 @@ use mapit_core::{BevClass, BevMask, Pose};
 /// A way running north–south through (60.0, 25.0) with `tags`, plus a
 /// second parallel street 40 m east so the data has some extent.
 fn street(tags: &[(&str, &str)]) -> String {
-    let t: String = tags.iter().map(|(k, v)| format!(r#"<tag k="{k}" v="{v}"/>"#)).collect();
+    let t: String = tags
+        .iter()
+        .map(|(k, v)| format!(r#"<tag k="{k}" v="{v}"/>"#))
+        .collect();
     format!(
         r#"<osm version="0.6">
         <node id="1" lat="59.999" lon="25.0"/><node id="2" lat="60.001" lon="25.0"/>
@@ -24,7 +27,13 @@ fn render(xml: &str, style: &str, infer: bool) -> BevMask {
     let mut opts = style.options;
     opts.infer_sidewalks = infer;
     let r = BevRenderer::new(&data, style, Some(opts)).unwrap();
-    r.render(&Pose { id: "p".into(), lat: 60.0, lon: 25.0, heading: 0.0 }).unwrap()
+    r.render(&Pose {
+        id: "p".into(),
+        lat: 60.0,
+        lon: 25.0,
+        heading: 0.0,
+    })
+    .unwrap()
 }
 
 /// Columns set in `class` along row 100 (12 m ahead).
@@ -50,7 +59,10 @@ fn walls_paint_road_only_in_mia() {
 fn tunnels_vanish_in_both() {
     let xml = street(&[("highway", "residential"), ("tunnel", "yes")]);
     for s in ["mia-2024", "mapit"] {
-        assert!(cols(&render(&xml, s, false), BevClass::Road).is_empty(), "{s}");
+        assert!(
+            cols(&render(&xml, s, false), BevClass::Road).is_empty(),
+            "{s}"
+        );
     }
 }
 
@@ -95,13 +107,19 @@ fn one_sided_bands_are_8m_in_mia_and_5m_in_mapit() {
 fn inference_overrides_explicit_no_only_in_mia() {
     let xml = street(&[("highway", "residential"), ("sidewalk", "separate")]);
     let mia = cols(&render(&xml, "mia-2024", true), BevClass::Sidewalk);
-    assert!(mia.iter().any(|&c| c < 100) && mia.iter().any(|&c| c > 124), "mia re-infers both: {mia:?}");
+    assert!(
+        mia.iter().any(|&c| c < 100) && mia.iter().any(|&c| c > 124),
+        "mia re-infers both: {mia:?}"
+    );
     assert!(cols(&render(&xml, "mapit", true), BevClass::Sidewalk).is_empty());
     // Without any sidewalk tag both infer bands on both sides of a street.
     let xml = street(&[("highway", "residential")]);
     for s in ["mia-2024", "mapit"] {
         let side = cols(&render(&xml, s, true), BevClass::Sidewalk);
-        assert!(side.iter().any(|&c| c < 100) && side.iter().any(|&c| c > 124), "{s}: {side:?}");
+        assert!(
+            side.iter().any(|&c| c < 100) && side.iter().any(|&c| c > 124),
+            "{s}: {side:?}"
+        );
     }
 }
 
@@ -134,6 +152,13 @@ fn a_style_file_can_change_a_width() {
     let style = Style::from_toml(&text).unwrap();
     let data = mapit_osm::read_osm_xml(street(&[("highway", "residential")]).as_bytes()).unwrap();
     let r = BevRenderer::new(&data, style, None).unwrap();
-    let m = r.render(&Pose { id: "p".into(), lat: 60.0, lon: 25.0, heading: 0.0 }).unwrap();
+    let m = r
+        .render(&Pose {
+            id: "p".into(),
+            lat: 60.0,
+            lon: 25.0,
+            heading: 0.0,
+        })
+        .unwrap();
     assert_eq!(cols(&m, BevClass::Road).len(), 11);
 }

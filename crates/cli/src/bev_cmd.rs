@@ -40,6 +40,10 @@ pub struct BevArgs {
     /// Also write a colour PNG with a legend per pose.
     #[arg(long)]
     pub preview: bool,
+    /// Keep ways that cross the edge of an extract, with the nodes that are
+    /// present (by default they are skipped and counted).
+    #[arg(long)]
+    pub keep_partial_ways: bool,
     /// Render again even where all outputs exist.
     #[arg(long)]
     pub overwrite: bool,
@@ -64,7 +68,8 @@ pub enum Side {
 /// Loads a style by built-in name or from a file.
 pub fn load_style(spec: &str) -> Result<Style> {
     if spec.ends_with(".toml") || Path::new(spec).exists() {
-        let text = std::fs::read_to_string(spec).with_context(|| format!("cannot read style {spec}"))?;
+        let text =
+            std::fs::read_to_string(spec).with_context(|| format!("cannot read style {spec}"))?;
         Style::from_toml(&text).with_context(|| format!("in style file {spec}"))
     } else {
         Ok(Style::builtin(spec)?)
@@ -77,7 +82,10 @@ struct Outcome {
 
 pub fn run(args: BevArgs, v: Verbosity) -> Result<bool> {
     if let Some(n) = args.threads {
-        rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global().ok();
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build_global()
+            .ok();
     }
     let threads = rayon::current_num_threads();
     let style = load_style(&args.style)?;
@@ -95,7 +103,11 @@ pub fn run(args: BevArgs, v: Verbosity) -> Result<bool> {
     let t_load = Instant::now();
     let bytes = fsio::read(&args.osm)?;
     let t_parse = Instant::now();
-    let data = mapit_osm::read_any(&bytes).with_context(|| format!("{}", args.osm.display()))?;
+    let read_options = mapit_osm::ReadOptions {
+        keep_partial_ways: args.keep_partial_ways,
+    };
+    let data = mapit_osm::read_any_with(&bytes, &read_options)
+        .with_context(|| format!("{}", args.osm.display()))?;
     let parse_s = t_parse.elapsed().as_secs_f64();
     let t_scene = Instant::now();
     let renderer = BevRenderer::new(&data, style, Some(options))
@@ -105,7 +117,7 @@ pub fn run(args: BevArgs, v: Verbosity) -> Result<bool> {
     let stats = &renderer.scene().stats;
     if data.stats.ways_missing_nodes > 0 && !v.quiet {
         eprintln!(
-            "warning: {}: skipped {} ways that reference {} missing nodes",
+            "warning: {}: skipped {} ways that reference {} missing nodes (see --keep-partial-ways)",
             args.osm.display(),
             data.stats.ways_missing_nodes,
             data.stats.missing_node_refs
@@ -127,7 +139,8 @@ pub fn run(args: BevArgs, v: Verbosity) -> Result<bool> {
     let (poses, bad) = match (&args.poses, args.bench) {
         (_, Some(n)) => (poses::on_roads(&data, n), Vec::new()),
         (Some(p), None) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read {}", p.display()))?;
             poses::parse(&text, &p.display().to_string())?
         }
         (None, None) => bail!("give --poses or --bench"),
@@ -137,19 +150,29 @@ pub fn run(args: BevArgs, v: Verbosity) -> Result<bool> {
         eprintln!(
             "error: pose #{}{}: {}",
             b.index,
-            b.id.as_deref().map(|id| format!(" ({id})")).unwrap_or_default(),
+            b.id.as_deref()
+                .map(|id| format!(" ({id})"))
+                .unwrap_or_default(),
             b.reason
         );
     }
 
-    let dirs = [args.out.join("semantic_masks"), args.out.join("flood_fill"), args.out.join("preview")];
+    let dirs = [
+        args.out.join("semantic_masks"),
+        args.out.join("flood_fill"),
+        args.out.join("preview"),
+    ];
     fsio::create_dir(&dirs[0])?;
     fsio::create_dir(&dirs[1])?;
     if args.preview {
         fsio::create_dir(&dirs[2])?;
     }
 
-    let bar = if v.quiet { ProgressBar::hidden() } else { ProgressBar::new(poses.len() as u64) };
+    let bar = if v.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(poses.len() as u64)
+    };
     bar.set_style(
         ProgressStyle::with_template("{spinner} {bar:40} {pos}/{len} masks  {per_sec}  eta {eta}")
             .expect("valid template"),
@@ -160,7 +183,15 @@ pub fn run(args: BevArgs, v: Verbosity) -> Result<bool> {
     let results: Vec<(String, Result<Outcome>)> = poses
         .par_iter()
         .map_init(Scratch::default, |scratch, pose| {
-            let r = render_one(&renderer, pose, scratch, &dirs, &args, seed, [&t_render, &t_flood, &t_write]);
+            let r = render_one(
+                &renderer,
+                pose,
+                scratch,
+                &dirs,
+                &args,
+                seed,
+                [&t_render, &t_flood, &t_write],
+            );
             bar.inc(1);
             (pose.id.clone(), r)
         })
@@ -194,10 +225,23 @@ pub fn run(args: BevArgs, v: Verbosity) -> Result<bool> {
     if args.bench.is_some() {
         let ns = |a: &AtomicU64| a.load(Ordering::Relaxed) as f64 / 1e9;
         let n = written.max(1) as f64;
-        println!("mapit bev --bench: {} poses over {}", poses.len(), args.osm.display());
+        println!(
+            "mapit bev --bench: {} poses over {}",
+            poses.len(),
+            args.osm.display()
+        );
         println!("  style                {}", renderer.style().name);
-        println!("  city load            {:.1} ms (parse {:.1} ms, style+index {:.1} ms), {} shapes", load_s * 1e3, parse_s * 1e3, scene_s * 1e3, renderer.scene().shapes.len());
-        println!("  wall time            {:.3} s on {} threads", run_s, threads);
+        println!(
+            "  city load            {:.1} ms (parse {:.1} ms, style+index {:.1} ms), {} shapes",
+            load_s * 1e3,
+            parse_s * 1e3,
+            scene_s * 1e3,
+            renderer.scene().shapes.len()
+        );
+        println!(
+            "  wall time            {:.3} s on {} threads",
+            run_s, threads
+        );
         println!("  masks/s              {:.0}", n / run_s);
         println!("  masks/s per core     {:.0}", n / run_s / threads as f64);
         println!(
@@ -231,17 +275,30 @@ fn render_one(
     let t1 = Instant::now();
     let vis = visibility_mask(&mask, seed);
     let t2 = Instant::now();
-    fsio::write_atomic(&sem, &npy::encode(Dtype::Bool, &[MASK_SIZE, MASK_SIZE, NUM_CLASSES], mask.as_bytes()))?;
-    fsio::write_atomic(&flood, &npy::encode(Dtype::U8, &[MASK_SIZE, MASK_SIZE], &vis.data))?;
+    fsio::write_atomic(
+        &sem,
+        &npy::encode(
+            Dtype::Bool,
+            &[MASK_SIZE, MASK_SIZE, NUM_CLASSES],
+            mask.as_bytes(),
+        ),
+    )?;
+    fsio::write_atomic(
+        &flood,
+        &npy::encode(Dtype::U8, &[MASK_SIZE, MASK_SIZE], &vis.data),
+    )?;
     if args.preview {
         let title = format!("{} {}", renderer.style().name, pose.id);
-        fsio::write_atomic(&preview, &mapit_bev::preview::preview_png(&mask, Some(&vis), &title))?;
+        fsio::write_atomic(
+            &preview,
+            &mapit_bev::preview::preview_png(&mask, Some(&vis), &title),
+        )?;
     }
     let t3 = Instant::now();
-    let add = |a: &AtomicU64, d: std::time::Duration| a.fetch_add(d.as_nanos() as u64, Ordering::Relaxed);
+    let add =
+        |a: &AtomicU64, d: std::time::Duration| a.fetch_add(d.as_nanos() as u64, Ordering::Relaxed);
     add(timers[0], t1 - t0);
     add(timers[1], t2 - t1);
     add(timers[2], t3 - t2);
     Ok(Outcome { written: true })
 }
-

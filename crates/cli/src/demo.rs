@@ -38,6 +38,7 @@ pub fn run(args: DemoArgs, v: Verbosity) -> Result<bool> {
             infer_sidewalks: false,
             driving_side: None,
             preview: true,
+            keep_partial_ways: true,
             overwrite: true,
             threads: None,
             bench: None,

@@ -50,17 +50,26 @@ pub struct Verbosity {
     pub verbose: u8,
 }
 
+fn print_style(name: &str) -> anyhow::Result<bool> {
+    let text = match name {
+        "mapit" => mapit_bev::style::MAPIT_TOML,
+        "mia-2024" | "mia" => mapit_bev::style::MIA_2024_TOML,
+        other => anyhow::bail!("unknown style {other:?} (built in: mapit, mia-2024)"),
+    };
+    print!("{text}");
+    Ok(true)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let v = Verbosity { quiet: cli.quiet, verbose: cli.verbose };
+    let v = Verbosity {
+        quiet: cli.quiet,
+        verbose: cli.verbose,
+    };
     let result = match cli.command {
         Command::Bev(args) => bev_cmd::run(args, v),
         Command::Demo(args) => demo::run(args, v),
-        Command::Style { name } => match name.as_str() {
-            "mapit" => Ok(print!("{}", mapit_bev::style::MAPIT_TOML)).map(|_| true),
-            "mia-2024" | "mia" => Ok(print!("{}", mapit_bev::style::MIA_2024_TOML)).map(|_| true),
-            other => Err(anyhow::anyhow!("unknown style {other:?} (built in: mapit, mia-2024)")),
-        },
+        Command::Style { name } => print_style(&name),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,

@@ -35,13 +35,19 @@ pub fn parse(text: &str, source: &str) -> Result<(Vec<Pose>, Vec<BadEntry>)> {
         }
         match serde_json::from_value::<Pose>(v) {
             Ok(p) => match p.validate() {
-                Ok(()) if !seen.insert(p.id.clone()) => {
-                    bad.push(BadEntry { index, id, reason: "duplicate id".into() })
-                }
+                Ok(()) if !seen.insert(p.id.clone()) => bad.push(BadEntry {
+                    index,
+                    id,
+                    reason: "duplicate id".into(),
+                }),
                 Ok(()) => poses.push(p),
                 Err(reason) => bad.push(BadEntry { index, id, reason }),
             },
-            Err(e) => bad.push(BadEntry { index, id, reason: e.to_string() }),
+            Err(e) => bad.push(BadEntry {
+                index,
+                id,
+                reason: e.to_string(),
+            }),
         }
     }
     Ok((poses, bad))
@@ -84,7 +90,12 @@ pub fn on_roads(data: &OsmData, n: usize) -> Vec<Pose> {
             let de = (b.lon - a.lon) * a.lat.to_radians().cos();
             let dn = b.lat - a.lat;
             let heading = de.atan2(dn).to_degrees().rem_euclid(360.0);
-            Pose { id: format!("pose{i:05}"), lat, lon, heading }
+            Pose {
+                id: format!("pose{i:05}"),
+                lat,
+                lon,
+                heading,
+            }
         })
         .collect()
 }
@@ -103,9 +114,15 @@ mod tests {
             {"id": "a", "lat": 60.2, "lon": 24.9, "heading": 0}
         ]"#;
         let (ok, bad) = parse(text, "poses.json").unwrap();
-        assert_eq!(ok.iter().map(|p| p.id.as_str()).collect::<Vec<_>>(), ["a", "123"]);
+        assert_eq!(
+            ok.iter().map(|p| p.id.as_str()).collect::<Vec<_>>(),
+            ["a", "123"]
+        );
         assert_eq!(bad.iter().map(|b| b.index).collect::<Vec<_>>(), [2, 3, 4]);
         assert!(bad[0].reason.contains("lon"), "{}", bad[0].reason);
-        assert!(parse("{}", "p.json").unwrap_err().to_string().contains("p.json"));
+        assert!(parse("{}", "p.json")
+            .unwrap_err()
+            .to_string()
+            .contains("p.json"));
     }
 }

@@ -189,7 +189,10 @@ mod tests {
             let c = f / 16.0 * c2a * (4.0 + f * (4.0 - 3.0 * c2a));
             let prev = lambda;
             lambda = l
-                + (1.0 - c) * f * sa * (sig + c * s_sig * (c2sm + c * c_sig * (-1.0 + 2.0 * c2sm * c2sm)));
+                + (1.0 - c)
+                    * f
+                    * sa
+                    * (sig + c * s_sig * (c2sm + c * c_sig * (-1.0 + 2.0 * c2sm * c2sm)));
             if (lambda - prev).abs() < 1e-13 {
                 break;
             }
@@ -202,7 +205,10 @@ mod tests {
             * (c2sm
                 + bcoef / 4.0
                     * (c_sig * (-1.0 + 2.0 * c2sm * c2sm)
-                        - bcoef / 6.0 * c2sm * (-3.0 + 4.0 * s_sig * s_sig) * (-3.0 + 4.0 * c2sm * c2sm)));
+                        - bcoef / 6.0
+                            * c2sm
+                            * (-3.0 + 4.0 * s_sig * s_sig)
+                            * (-3.0 + 4.0 * c2sm * c2sm)));
         bb * aa * (sig - ds)
     }
 

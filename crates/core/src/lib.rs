@@ -15,6 +15,8 @@
 //!   uses to size its crops.
 //! - [`BevMask`]: a 224×224×9 boolean mask, and [`npy`] to write it (and the
 //!   visibility mask) in NumPy's `.npy` format.
+//! - [`wire`]: the protobuf wire-format reader used by OSM PBF and Mapillary
+//!   vector tiles.
 #![warn(missing_docs)]
 
 pub mod class;
@@ -23,6 +25,7 @@ pub mod mask;
 pub mod npy;
 pub mod pose;
 pub mod utm;
+pub mod wire;
 
 pub use class::BevClass;
 pub use geo::{LatLon, LocalFrame};

@@ -20,14 +20,18 @@ pub struct BevMask {
 
 impl Default for BevMask {
     fn default() -> Self {
-        BevMask { data: vec![0; MASK_SIZE * MASK_SIZE * NUM_CLASSES] }
+        BevMask {
+            data: vec![0; MASK_SIZE * MASK_SIZE * NUM_CLASSES],
+        }
     }
 }
 
 impl std::fmt::Debug for BevMask {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let counts: Vec<(&str, usize)> =
-            BevClass::ALL.iter().map(|c| (c.name(), self.count(*c))).collect();
+        let counts: Vec<(&str, usize)> = BevClass::ALL
+            .iter()
+            .map(|c| (c.name(), self.count(*c)))
+            .collect();
         f.debug_struct("BevMask").field("pixels", &counts).finish()
     }
 }
@@ -71,18 +75,29 @@ impl BevMask {
 
     /// Takes raw `(224, 224, 9)` bytes; `None` if the length is wrong.
     pub fn from_bytes(data: Vec<u8>) -> Option<Self> {
-        (data.len() == MASK_SIZE * MASK_SIZE * NUM_CLASSES)
-            .then(|| BevMask { data: data.into_iter().map(|v| (v != 0) as u8).collect() })
+        (data.len() == MASK_SIZE * MASK_SIZE * NUM_CLASSES).then(|| BevMask {
+            data: data.into_iter().map(|v| (v != 0) as u8).collect(),
+        })
     }
 
     /// Number of pixels where `class` is set.
     pub fn count(&self, class: BevClass) -> usize {
-        self.data.iter().skip(class.channel()).step_by(NUM_CLASSES).filter(|&&v| v != 0).count()
+        self.data
+            .iter()
+            .skip(class.channel())
+            .step_by(NUM_CLASSES)
+            .filter(|&&v| v != 0)
+            .count()
     }
 
     /// One channel as a 224×224 plane of 0/1 bytes.
     pub fn plane(&self, class: BevClass) -> Vec<u8> {
-        self.data.iter().skip(class.channel()).step_by(NUM_CLASSES).copied().collect()
+        self.data
+            .iter()
+            .skip(class.channel())
+            .step_by(NUM_CLASSES)
+            .copied()
+            .collect()
     }
 
     /// The six Mapper channels `(224, 224, 6)`, in Mapper's class order.

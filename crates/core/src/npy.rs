@@ -68,12 +68,20 @@ pub enum NpyError {
 /// bug in the caller, not bad input.
 pub fn encode(dtype: Dtype, shape: &[usize], data: &[u8]) -> Vec<u8> {
     let n: usize = shape.iter().product();
-    assert_eq!(n * dtype.size(), data.len(), "npy: data does not match shape");
+    assert_eq!(
+        n * dtype.size(),
+        data.len(),
+        "npy: data does not match shape"
+    );
     let shape_txt = match shape {
         [one] => format!("({one},)"),
         _ => format!(
             "({})",
-            shape.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")
+            shape
+                .iter()
+                .map(|d| d.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     };
     let mut header = format!(
@@ -115,7 +123,10 @@ impl Array {
     /// The elements as `f32` (only for [`Dtype::F32`]).
     pub fn to_f32(&self) -> Option<Vec<f32>> {
         (self.dtype == Dtype::F32).then(|| {
-            self.data.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
+            self.data
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect()
         })
     }
 }
@@ -127,9 +138,10 @@ pub fn decode(bytes: &[u8]) -> Result<Array, NpyError> {
     }
     let (hlen, start) = match bytes[6] {
         1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
-        2 | 3 if bytes.len() >= 12 => {
-            (u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize, 12)
-        }
+        2 | 3 if bytes.len() >= 12 => (
+            u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
+            12,
+        ),
         v => return Err(NpyError::BadHeader(format!("version {v}"))),
     };
     let header = bytes
@@ -138,7 +150,9 @@ pub fn decode(bytes: &[u8]) -> Result<Array, NpyError> {
     let header = std::str::from_utf8(header).map_err(|_| NpyError::BadHeader("not text".into()))?;
     let field = |key: &str| -> Result<&str, NpyError> {
         let k = format!("'{key}':");
-        let at = header.find(&k).ok_or_else(|| NpyError::BadHeader(format!("no {key}")))?;
+        let at = header
+            .find(&k)
+            .ok_or_else(|| NpyError::BadHeader(format!("no {key}")))?;
         Ok(header[at + k.len()..].trim_start())
     };
     let descr = field("descr")?;
@@ -164,14 +178,25 @@ pub fn decode(bytes: &[u8]) -> Result<Array, NpyError> {
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
-        .map(|s| s.parse::<usize>().map_err(|_| NpyError::BadHeader(format!("shape {s:?}"))))
+        .map(|s| {
+            s.parse::<usize>()
+                .map_err(|_| NpyError::BadHeader(format!("shape {s:?}")))
+        })
         .collect::<Result<Vec<_>, _>>()?;
     let data = &bytes[start + hlen..];
     let expected = shape.iter().product::<usize>() * dtype.size();
     if data.len() != expected {
-        return Err(NpyError::Length { actual: data.len(), expected, shape });
+        return Err(NpyError::Length {
+            actual: data.len(),
+            expected,
+            shape,
+        });
     }
-    Ok(Array { dtype, shape, data: data.to_vec() })
+    Ok(Array {
+        dtype,
+        shape,
+        data: data.to_vec(),
+    })
 }
 
 #[cfg(test)]

@@ -32,10 +32,16 @@ impl Pose {
             ));
         }
         if !(self.lat.is_finite() && (-90.0..=90.0).contains(&self.lat)) {
-            return Err(format!("pose {}: latitude {} out of range", self.id, self.lat));
+            return Err(format!(
+                "pose {}: latitude {} out of range",
+                self.id, self.lat
+            ));
         }
         if !(self.lon.is_finite() && (-180.0..=180.0).contains(&self.lon)) {
-            return Err(format!("pose {}: longitude {} out of range", self.id, self.lon));
+            return Err(format!(
+                "pose {}: longitude {} out of range",
+                self.id, self.lon
+            ));
         }
         if !self.heading.is_finite() {
             return Err(format!("pose {}: heading is not a number", self.id));
@@ -50,8 +56,7 @@ pub fn is_safe_file_stem(s: &str) -> bool {
     !s.is_empty()
         && !s.starts_with('.')
         && s.len() <= 200
-        && s
-            .chars()
+        && s.chars()
             .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))
 }
 
@@ -61,7 +66,12 @@ mod tests {
 
     #[test]
     fn rejects_ids_that_escape_the_output_dir() {
-        let mut p = Pose { id: "../etc".into(), lat: 0.0, lon: 0.0, heading: 0.0 };
+        let mut p = Pose {
+            id: "../etc".into(),
+            lat: 0.0,
+            lon: 0.0,
+            heading: 0.0,
+        };
         assert!(p.validate().is_err());
         p.id = "123_ab-c.d".into();
         assert!(p.validate().is_ok());

@@ -32,7 +32,10 @@ impl UtmZone {
     /// them either.)
     pub fn containing(p: LatLon) -> Self {
         let number = (((p.lon + 180.0) / 6.0).floor() as i32).clamp(0, 59) as u8 + 1;
-        UtmZone { number, north: p.lat >= 0.0 }
+        UtmZone {
+            number,
+            north: p.lat >= 0.0,
+        }
     }
 
     fn central_meridian(self) -> f64 {
@@ -88,14 +91,25 @@ pub fn forward(zone: UtmZone, p: LatLon) -> [f64; 2] {
         e += a * (k * xi_p).cos() * (k * eta_p).sinh();
         nn += a * (k * xi_p).sin() * (k * eta_p).cosh();
     }
-    let false_n = if zone.north { 0.0 } else { FALSE_NORTHING_SOUTH };
-    [FALSE_EASTING + K0 * s.a_rect * e, false_n + K0 * s.a_rect * nn]
+    let false_n = if zone.north {
+        0.0
+    } else {
+        FALSE_NORTHING_SOUTH
+    };
+    [
+        FALSE_EASTING + K0 * s.a_rect * e,
+        false_n + K0 * s.a_rect * nn,
+    ]
 }
 
 /// Inverse of [`forward`].
 pub fn inverse(zone: UtmZone, en: [f64; 2]) -> LatLon {
     let s = series();
-    let false_n = if zone.north { 0.0 } else { FALSE_NORTHING_SOUTH };
+    let false_n = if zone.north {
+        0.0
+    } else {
+        FALSE_NORTHING_SOUTH
+    };
     let xi = (en[1] - false_n) / (K0 * s.a_rect);
     let eta = (en[0] - FALSE_EASTING) / (K0 * s.a_rect);
     let mut xi_p = xi;
@@ -121,7 +135,10 @@ mod tests {
     #[test]
     fn known_points_from_published_tables() {
         // The origin of a zone's central meridian at the equator.
-        let z = UtmZone { number: 31, north: true };
+        let z = UtmZone {
+            number: 31,
+            north: true,
+        };
         let en = forward(z, LatLon::new(0.0, 3.0));
         assert!((en[0] - 500_000.0).abs() < 1e-6 && en[1].abs() < 1e-6);
         // 1° of latitude along the central meridian from the equator is the
@@ -130,19 +147,37 @@ mod tests {
         assert!((en[1] - 0.9996 * 110_574.389).abs() < 0.01, "{}", en[1]);
         // Reference values from PROJ (pyproj 3, EPSG:32631 and EPSG:32756).
         let en = forward(z, LatLon::new(48.858370, 2.294481));
-        assert!((en[0] - 448_250.576_820).abs() < 1e-3 && (en[1] - 5_411_951.588_030).abs() < 1e-3, "{en:?}");
-        let s56 = UtmZone { number: 56, north: false };
+        assert!(
+            (en[0] - 448_250.576_820).abs() < 1e-3 && (en[1] - 5_411_951.588_030).abs() < 1e-3,
+            "{en:?}"
+        );
+        let s56 = UtmZone {
+            number: 56,
+            north: false,
+        };
         let en = forward(s56, LatLon::new(-33.8688, 151.2093));
-        assert!((en[0] - 334_368.633_648).abs() < 1e-3 && (en[1] - 6_250_948.345_385).abs() < 1e-3, "{en:?}");
+        assert!(
+            (en[0] - 334_368.633_648).abs() < 1e-3 && (en[1] - 6_250_948.345_385).abs() < 1e-3,
+            "{en:?}"
+        );
     }
 
     #[test]
     fn zone_and_round_trip() {
         let p = LatLon::new(-33.8688, 151.2093);
         let z = UtmZone::containing(p);
-        assert_eq!(z, UtmZone { number: 56, north: false });
+        assert_eq!(
+            z,
+            UtmZone {
+                number: 56,
+                north: false
+            }
+        );
         let back = inverse(z, forward(z, p));
-        assert!((back.lat - p.lat).abs() < 1e-8 && (back.lon - p.lon).abs() < 1e-8, "{back:?}");
+        assert!(
+            (back.lat - p.lat).abs() < 1e-8 && (back.lon - p.lon).abs() < 1e-8,
+            "{back:?}"
+        );
         let p = LatLon::new(60.17, 24.94);
         assert_eq!(UtmZone::containing(p).number, 35);
         let z = UtmZone::containing(p);

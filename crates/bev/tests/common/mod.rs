@@ -8,7 +8,11 @@ use mapit_core::Pose;
 /// The shared fixtures folder (beside the repository).
 pub fn fixtures() -> PathBuf {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures");
-    assert!(p.is_dir(), "fixtures not found at {} (the tests read ../shared/fixtures)", p.display());
+    assert!(
+        p.is_dir(),
+        "fixtures not found at {} (the tests read ../shared/fixtures)",
+        p.display()
+    );
     p
 }
 
@@ -30,5 +34,10 @@ pub fn bearing(a: (f64, f64), b: (f64, f64)) -> f64 {
 
 /// A pose at the middle of segment a→b, looking along it.
 pub fn pose_on(id: &str, a: (f64, f64), b: (f64, f64)) -> Pose {
-    Pose { id: id.into(), lat: (a.0 + b.0) / 2.0, lon: (a.1 + b.1) / 2.0, heading: bearing(a, b) }
+    Pose {
+        id: id.into(),
+        lat: (a.0 + b.0) / 2.0,
+        lon: (a.1 + b.1) / 2.0,
+        heading: bearing(a, b),
+    }
 }
