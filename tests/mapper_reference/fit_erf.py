@@ -1,3 +1,9 @@
+#!/usr/bin/env python3
+"""Fits the Chebyshev expansions behind the Rust GELU
+(crates/mapper/src/ops/activation.rs) against CPython's math.erf/erfc:
+  A: erf(z)/z in s = z^2/2 - 1 on |z| < 2,
+  B: erfc(t)*exp(t^2) in s = (t - 4)/2 on 2 <= t < 6.
+Prints the maximum error per degree, then the coefficients in use."""
 import math, numpy as np
 from numpy.polynomial import chebyshev as C
 # Region A: erf(z)/z as a function of s = z^2/2 - 1, z in [0, 2]

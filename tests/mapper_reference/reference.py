@@ -391,6 +391,9 @@ def lightning_checkpoint(state):
     g = state["image_encoder.backbone_model.blocks.0.ls1.gamma"]
     assert torch.equal(g.bfloat16().float(), g), "gamma must be bf16-exact"
     sd[bb + "blocks.0.ls1.gamma"] = g.bfloat16()
+    # Like model.state_dict(): an OrderedDict carrying a `_metadata`
+    # attribute, pickled as a BUILD on the dict.
+    sd._metadata = OrderedDict((("model." + k) if k else "model", v) for k, v in state._metadata.items())
     hp = HParams(model=ConfigNode(name="mapper", latent_dim=16), lr=1e-3, note="not importable")
     opt = [{"state": {0: {"step": torch.tensor(7.0), "exp_avg": torch.zeros(3)}}, "param_groups": [{"lr": 1e-3}]}]
     return {"epoch": 3, "global_step": 99, "pytorch-lightning_version": "2.2.0", "state_dict": sd,
@@ -418,6 +421,15 @@ def generate(args):
     save_file({k: (v.half() if v.is_floating_point() else v).contiguous() for k, v in state.items()},
               os.path.join(args.out, "weights.safetensors"))
     torch.save(lightning_checkpoint(state), os.path.join(args.out, "weights.ckpt"))
+
+    # A tiny, partial checkpoint in pickle protocol 4 (FRAME, STACK_GLOBAL,
+    # MEMOIZE, SHORT_BINUNICODE): the loader must parse it and then list
+    # what is missing or misshapen.
+    partial = {"state_dict": OrderedDict([
+        ("model.scale_classifier.weight", state["scale_classifier.weight"]),
+        ("model.scale_classifier.bias", state["scale_classifier.bias"].double()),
+    ])}
+    torch.save(partial, os.path.join(args.out, "partial_protocol4.pt"), pickle_protocol=4)
 
     photo = Image.open(args.image).convert("RGB")
     small = photo.resize((args.width, args.height), Image.BICUBIC)

@@ -23,6 +23,52 @@ pub const MIA_HALF_EXTENT_M: f64 = 129.25;
 /// MapMachine's equator length, metres.
 const MM_EQUATOR: f64 = 40_075_017.0;
 
+/// The canvas MIA draws one image's BEV on, before rotation and cropping.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MiaCanvas {
+    /// Width in pixels (truncated, as MapMachine does).
+    pub width: f64,
+    /// Height in pixels (truncated).
+    pub height: f64,
+    /// The camera's position on the canvas.
+    pub camera: [f64; 2],
+    /// Central latitude of the lat/lon box, which sets the zoom.
+    pub lat_c: f64,
+}
+
+impl MiaCanvas {
+    /// The canvas for a camera at `p` in UTM `zone`: a UTM square of
+    /// ±129.25 m, converted to a lat/lon box from its SW and NE corners only,
+    /// drawn in Web Mercator at 0.5 m (of MapMachine's sphere) per pixel.
+    pub fn new(p: LatLon, zone: UtmZone) -> MiaCanvas {
+        let [e, n] = utm::forward(zone, p);
+        let h = MIA_HALF_EXTENT_M;
+        let sw = utm::inverse(zone, [e - h, n - h]);
+        let ne = utm::inverse(zone, [e + h, n + h]);
+        let (left, bottom, right, top) = (sw.lon, sw.lat, ne.lon, ne.lat);
+        let lat_c = (top + bottom) / 2.0;
+        let ratio = MM_EQUATOR * lat_c.to_radians().cos() / (0.5 * 360.0);
+        let merc = |lat: f64| {
+            (std::f64::consts::FRAC_PI_4 + lat.to_radians() / 2.0)
+                .tan()
+                .ln()
+                .to_degrees()
+        };
+        let width = (ratio * (right - left)).trunc();
+        let height = (ratio * (merc(top) - merc(bottom))).trunc();
+        let camera = [
+            ratio * (p.lon - left),
+            height - ratio * (merc(p.lat) - merc(bottom)),
+        ];
+        MiaCanvas {
+            width,
+            height,
+            camera,
+            lat_c,
+        }
+    }
+}
+
 /// The pose-specific placement of the world in a mask.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Placement {
@@ -191,6 +237,19 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn mia_canvases_are_skewed_by_utm_convergence() {
+        // The spec reports canvases of 506×527 in Monaco and 522×512 in
+        // Manhattan from running MIA's pipeline; 517×517 would be the
+        // square without convergence.
+        let monaco = LatLon::new(43.7384, 7.4246);
+        let c = MiaCanvas::new(monaco, UtmZone::containing(monaco));
+        assert_eq!((c.width, c.height), (506.0, 527.0), "{c:?}");
+        let manhattan = LatLon::new(40.7831, -73.9712);
+        let c = MiaCanvas::new(manhattan, UtmZone::containing(manhattan));
+        assert_eq!((c.width, c.height), (522.0, 512.0), "{c:?}");
     }
 
     #[test]

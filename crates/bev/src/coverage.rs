@@ -15,7 +15,9 @@
 //! own anti-aliased fill (4× supersampled) is kept as the reference the
 //! tests compare against ([`crate::render::Rasterizer::TinySkia`]).
 
-use tiny_skia::{Path, PathSegment, Point, Transform};
+use tiny_skia::{Point, Transform};
+
+use crate::geometry::Polygons;
 
 /// Coverage of `C` classes over a `w × h` pixel grid, accumulated in one
 /// buffer with the classes interleaved per cell, so that resolving all of
@@ -42,72 +44,26 @@ impl<const C: usize, const L: usize> Coverage<C, L> {
         }
     }
 
-    /// Adds the closed contours of `path`, mapped through `ts`, to class
-    /// `class`.
-    pub fn add_path(&mut self, class: usize, path: &Path, ts: &Transform) {
-        let map = |p: Point| {
+    /// Adds closed polygons, mapped through `ts`, to class `class`.
+    pub fn add_polygons(&mut self, class: usize, polys: &Polygons, ts: &Transform) {
+        let map = |p: &Point| {
             (
                 ts.sx * p.x + ts.kx * p.y + ts.tx,
                 ts.ky * p.x + ts.sy * p.y + ts.ty,
             )
         };
-        let (mut start, mut last) = ((0.0, 0.0), (0.0, 0.0));
-        let mut open = false;
-        for seg in path.segments() {
-            match seg {
-                PathSegment::MoveTo(p) => {
-                    if open {
-                        self.line(class, last, start);
-                    }
-                    start = map(p);
-                    last = start;
-                    open = true;
-                }
-                PathSegment::LineTo(p) => {
-                    let p = map(p);
-                    self.line(class, last, p);
-                    last = p;
-                }
-                PathSegment::QuadTo(c, p) => {
-                    let (c, p) = (map(c), map(p));
-                    let n = steps(second_diff(last, c, p));
-                    let p0 = last;
-                    for i in 1..=n {
-                        let t = i as f32 / n as f32;
-                        let u = 1.0 - t;
-                        let q = (
-                            u * u * p0.0 + 2.0 * u * t * c.0 + t * t * p.0,
-                            u * u * p0.1 + 2.0 * u * t * c.1 + t * t * p.1,
-                        );
-                        self.line(class, last, q);
-                        last = q;
-                    }
-                }
-                PathSegment::CubicTo(c1, c2, p) => {
-                    let (c1, c2, p) = (map(c1), map(c2), map(p));
-                    let n = steps(second_diff(last, c1, c2).max(second_diff(c1, c2, p)) * 1.5);
-                    let p0 = last;
-                    for i in 1..=n {
-                        let t = i as f32 / n as f32;
-                        let u = 1.0 - t;
-                        let (a, b, cc, d) =
-                            (u * u * u, 3.0 * u * u * t, 3.0 * u * t * t, t * t * t);
-                        let q = (
-                            a * p0.0 + b * c1.0 + cc * c2.0 + d * p.0,
-                            a * p0.1 + b * c1.1 + cc * c2.1 + d * p.1,
-                        );
-                        self.line(class, last, q);
-                        last = q;
-                    }
-                }
-                PathSegment::Close => {
-                    self.line(class, last, start);
-                    last = start;
-                }
+        for contour in polys.contours() {
+            let Some(first) = contour.first() else {
+                continue;
+            };
+            let first = map(first);
+            let mut last = first;
+            for p in &contour[1..] {
+                let p = map(p);
+                self.line(class, last, p);
+                last = p;
             }
-        }
-        if open {
-            self.line(class, last, start);
+            self.line(class, last, first);
         }
     }
 
@@ -123,14 +79,14 @@ impl<const C: usize, const L: usize> Coverage<C, L> {
         for (r, out_row) in out.chunks_exact_mut(self.w * C).enumerate() {
             let acc_row = &mut self.acc[r * stride..(r + 1) * stride];
             let mut sum = [0.0f32; L];
+            let mut bits = [0u8; L];
             for (o, a) in out_row.chunks_exact_mut(C).zip(acc_row.chunks_exact_mut(L)) {
                 for l in 0..L {
                     sum[l] += a[l];
                     a[l] = 0.0;
+                    bits[l] = (sum[l].abs() > threshold) as u8;
                 }
-                for c in 0..C {
-                    o[c] = (sum[c].abs() > threshold) as u8;
-                }
+                o.copy_from_slice(&bits[..C]);
             }
             // The two spare cells past the last column only ever hold area
             // of edges right of the grid; clear them too.
@@ -215,21 +171,10 @@ fn deposit<const L: usize>(cells: &mut [f32], x0: f32, x1: f32, d: f32) {
     cells[(c_last + 1) * L] += d * (1.0 - prev_cov);
 }
 
-fn second_diff(a: (f32, f32), b: (f32, f32), c: (f32, f32)) -> f32 {
-    let (x, y) = (a.0 - 2.0 * b.0 + c.0, a.1 - 2.0 * b.1 + c.1);
-    (x * x + y * y).sqrt()
-}
-
-/// Subdivisions that keep a flattened curve within ~0.05 px of the curve.
-fn steps(dd: f32) -> usize {
-    // Truncation + 1 instead of ceil: one extra segment at most, no libm call.
-    ((dd * 2.5).sqrt() as usize + 1).min(64)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tiny_skia::PathBuilder;
+    use tiny_skia::{Path, PathBuilder};
 
     fn rect(x0: f32, y0: f32, x1: f32, y1: f32) -> Path {
         let mut pb = PathBuilder::new();
@@ -240,7 +185,7 @@ mod tests {
     /// Pixels set at a threshold, for a 1-class 32×32 grid.
     fn set_at(path: &Path, threshold: f32) -> Vec<u8> {
         let mut c: Coverage<1, 4> = Coverage::new(32, 32);
-        c.add_path(0, path, &Transform::identity());
+        c.add_polygons(0, &Polygons::from_path(path), &Transform::identity());
         let mut out = vec![0; 32 * 32];
         c.resolve(threshold, &mut out);
         out

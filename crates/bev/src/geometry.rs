@@ -295,6 +295,93 @@ pub fn reverse_path(path: &Path) -> Option<Path> {
     pb.finish()
 }
 
+/// A path's contours flattened to closed polygons: `points[starts[k]..
+/// starts[k + 1]]` is contour k (the last runs to the end). Curves are cut
+/// into chords within ~0.05 px, so rendering never flattens again.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Polygons {
+    /// All vertices.
+    pub points: Vec<Point>,
+    /// Index of each contour's first vertex.
+    pub starts: Vec<u32>,
+}
+
+impl Polygons {
+    /// Flattens `path`.
+    pub fn from_path(path: &Path) -> Polygons {
+        let mut out = Polygons::default();
+        let mut last = Point::zero();
+        for seg in path.segments() {
+            match seg {
+                PathSegment::MoveTo(p) => {
+                    out.starts.push(out.points.len() as u32);
+                    out.points.push(p);
+                    last = p;
+                }
+                PathSegment::LineTo(p) => {
+                    out.points.push(p);
+                    last = p;
+                }
+                PathSegment::QuadTo(c, p) => {
+                    let n = curve_steps(second_diff(last, c, p));
+                    for i in 1..=n {
+                        let t = i as f32 / n as f32;
+                        let u = 1.0 - t;
+                        out.points.push(Point::from_xy(
+                            u * u * last.x + 2.0 * u * t * c.x + t * t * p.x,
+                            u * u * last.y + 2.0 * u * t * c.y + t * t * p.y,
+                        ));
+                    }
+                    last = p;
+                }
+                PathSegment::CubicTo(c1, c2, p) => {
+                    let n =
+                        curve_steps(second_diff(last, c1, c2).max(second_diff(c1, c2, p)) * 1.5);
+                    for i in 1..=n {
+                        let t = i as f32 / n as f32;
+                        let u = 1.0 - t;
+                        let (a, b, cc, d) =
+                            (u * u * u, 3.0 * u * u * t, 3.0 * u * t * t, t * t * t);
+                        out.points.push(Point::from_xy(
+                            a * last.x + b * c1.x + cc * c2.x + d * p.x,
+                            a * last.y + b * c1.y + cc * c2.y + d * p.y,
+                        ));
+                    }
+                    last = p;
+                }
+                // Contours are closed implicitly.
+                PathSegment::Close => {}
+            }
+        }
+        out
+    }
+
+    /// Each contour's vertices.
+    pub fn contours(&self) -> impl Iterator<Item = &[Point]> {
+        let ends = self
+            .starts
+            .iter()
+            .skip(1)
+            .map(|&e| e as usize)
+            .chain(std::iter::once(self.points.len()));
+        self.starts
+            .iter()
+            .zip(ends)
+            .map(|(&s, e)| &self.points[s as usize..e])
+    }
+}
+
+fn second_diff(a: Point, b: Point, c: Point) -> f32 {
+    let (x, y) = (a.x - 2.0 * b.x + c.x, a.y - 2.0 * b.y + c.y);
+    (x * x + y * y).sqrt()
+}
+
+/// Chords that keep a flattened curve within ~0.05 px of it: the error of
+/// n chords is about |second difference| / (8 n²).
+fn curve_steps(dd: f32) -> usize {
+    ((dd * 2.5).sqrt().ceil() as usize).clamp(1, 64)
+}
+
 /// Appends `path` mapped through `ts` to `pb`, without allocating.
 pub fn push_transformed(pb: &mut PathBuilder, path: &Path, ts: &Transform) {
     let map = |p: Point| {

@@ -153,6 +153,19 @@ impl BevRenderer {
 
     /// Renders one pose, reusing `scratch`.
     pub fn render_with(&self, pose: &Pose, scratch: &mut Scratch) -> Result<BevMask, RenderError> {
+        let mut mask = BevMask::new();
+        self.render_into(pose, scratch, &mut mask)?;
+        Ok(mask)
+    }
+
+    /// Renders one pose into `mask` (overwriting it), reusing `scratch`:
+    /// the allocation-free form for rendering many poses.
+    pub fn render_into(
+        &self,
+        pose: &Pose,
+        scratch: &mut Scratch,
+        mask: &mut BevMask,
+    ) -> Result<(), RenderError> {
         pose.validate().map_err(RenderError::BadPose)?;
         let p = LatLon::new(pose.lat, pose.lon);
         let e = &self.extent;
@@ -176,18 +189,37 @@ impl BevRenderer {
             .query(cam[0] as f32, cam[1] as f32, REACH_PX, &mut scratch.ids);
         let (x0, y0) = (cam[0] as f32 - REACH_PX, cam[1] as f32 - REACH_PX);
         let (x1, y1) = (cam[0] as f32 + REACH_PX, cam[1] as f32 + REACH_PX);
+        let size = MASK_SIZE as f32;
         let near = scratch.ids.iter().map(|&i| i as usize).filter(|&i| {
             let b = self.bounds[i];
-            !(b.right() < x0 || b.left() > x1 || b.bottom() < y0 || b.top() > y1)
+            if b.right() < x0 || b.left() > x1 || b.bottom() < y0 || b.top() > y1 {
+                return false;
+            }
+            // The box as it lands in the mask: shapes wholly outside it
+            // cannot touch a pixel (and would cost a full pass of edges).
+            let mut corners = [
+                tiny_skia::Point::from_xy(b.left(), b.top()),
+                tiny_skia::Point::from_xy(b.right(), b.top()),
+                tiny_skia::Point::from_xy(b.left(), b.bottom()),
+                tiny_skia::Point::from_xy(b.right(), b.bottom()),
+            ];
+            ts.map_points(&mut corners);
+            let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
+            for p in corners {
+                lo_x = lo_x.min(p.x);
+                hi_x = hi_x.max(p.x);
+                lo_y = lo_y.min(p.y);
+                hi_y = hi_y.max(p.y);
+            }
+            hi_x > 0.0 && lo_x < size && hi_y > 0.0 && lo_y < size
         });
-        let mut mask = BevMask::new();
         match self.rasterizer {
             Rasterizer::Coverage => {
                 for i in near {
                     let shape = &self.scene.shapes[i];
                     scratch
                         .coverage
-                        .add_path(shape.class.channel(), &shape.path, &ts);
+                        .add_polygons(shape.class.channel(), &shape.polygons, &ts);
                 }
                 scratch.coverage.resolve(TOUCHED, mask.as_bytes_mut());
             }
@@ -232,6 +264,6 @@ impl BevRenderer {
                 px[a] &= px[b] ^ 1;
             }
         }
-        Ok(mask)
+        Ok(())
     }
 }

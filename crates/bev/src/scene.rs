@@ -17,7 +17,7 @@ use mapit_osm::{OsmData, Tags};
 use tiny_skia::{Path, Point, Rect};
 
 use crate::geometry::{
-    area_path, disc, path_area2, reverse_path, stroke_outline, Line, StrokeSpec,
+    area_path, disc, path_area2, reverse_path, stroke_outline, Line, Polygons, StrokeSpec,
 };
 use crate::style::{
     Cap, DrivingSide, Inferred, Join, OpenRings, Options, RoadRule, Style, WayRule,
@@ -31,6 +31,8 @@ pub struct Shape {
     pub class: BevClass,
     /// Outline, filled with the non-zero rule.
     pub path: Path,
+    /// The same outline flattened, for the coverage rasteriser.
+    pub polygons: Polygons,
 }
 
 impl Shape {
@@ -215,7 +217,12 @@ impl Builder<'_> {
         } else {
             path
         };
-        self.shapes.push(Shape { class, path });
+        let polygons = Polygons::from_path(&path);
+        self.shapes.push(Shape {
+            class,
+            path,
+            polygons,
+        });
     }
 
     fn excluded(&mut self, tags: &Tags) -> bool {

@@ -158,24 +158,44 @@ fn bresenham(a: (i32, i32), b: (i32, i32), out: &mut Vec<(i32, i32)>) {
     }
 }
 
-/// 4-connected flood fill of the region of `start`'s value with VISIBLE.
+/// 4-connected flood fill of the region of `start`'s value with VISIBLE,
+/// span by span: each seed fills its whole run along the row, then looks
+/// for runs to continue in the rows above and below.
 fn flood_fill(img: &mut [u8], start: (i32, i32)) {
+    let n = N as usize;
     let target = img[(start.0 * N + start.1) as usize];
     if target == VISIBLE {
         return;
     }
-    let mut stack = vec![start];
+    let mut stack = vec![(start.0 as usize, start.1 as usize)];
     while let Some((r, c)) = stack.pop() {
-        let i = (r * N + c) as usize;
-        if img[i] != target {
+        let row = &mut img[r * n..(r + 1) * n];
+        if row[c] != target {
             continue;
         }
-        img[i] = VISIBLE;
-        for (dr, dc) in [(-1, 0), (1, 0), (0, -1), (0, 1)] {
-            let (nr, nc) = (r + dr, c + dc);
-            if (0..N).contains(&nr) && (0..N).contains(&nc) && img[(nr * N + nc) as usize] == target
-            {
-                stack.push((nr, nc));
+        let (mut lo, mut hi) = (c, c);
+        while lo > 0 && row[lo - 1] == target {
+            lo -= 1;
+        }
+        while hi + 1 < n && row[hi + 1] == target {
+            hi += 1;
+        }
+        row[lo..=hi].iter_mut().for_each(|v| *v = VISIBLE);
+        for nr in [r.wrapping_sub(1), r + 1] {
+            if nr >= n {
+                continue;
+            }
+            let next = &img[nr * n..(nr + 1) * n];
+            let mut x = lo;
+            while x <= hi {
+                if next[x] == target {
+                    stack.push((nr, x));
+                    while x <= hi && next[x] == target {
+                        x += 1;
+                    }
+                } else {
+                    x += 1;
+                }
             }
         }
     }

@@ -11,7 +11,7 @@ use mapit_bev::visibility::visibility_mask;
 use mapit_bev::{BevRenderer, DrivingSide, Scratch, Style};
 use mapit_core::mask::{MASK_SIZE, NUM_CLASSES};
 use mapit_core::npy::{self, Dtype};
-use mapit_core::Pose;
+use mapit_core::{BevMask, Pose};
 use rayon::prelude::*;
 
 use crate::{fsio, poses, Verbosity};
@@ -182,19 +182,23 @@ pub fn run(args: BevArgs, v: Verbosity) -> Result<bool> {
     let t_run = Instant::now();
     let results: Vec<(String, Result<Outcome>)> = poses
         .par_iter()
-        .map_init(Scratch::default, |scratch, pose| {
-            let r = render_one(
-                &renderer,
-                pose,
-                scratch,
-                &dirs,
-                &args,
-                seed,
-                [&t_render, &t_flood, &t_write],
-            );
-            bar.inc(1);
-            (pose.id.clone(), r)
-        })
+        .map_init(
+            || (Scratch::default(), BevMask::new()),
+            |(scratch, mask), pose| {
+                let r = render_one(
+                    &renderer,
+                    pose,
+                    scratch,
+                    mask,
+                    &dirs,
+                    &args,
+                    seed,
+                    [&t_render, &t_flood, &t_write],
+                );
+                bar.inc(1);
+                (pose.id.clone(), r)
+            },
+        )
         .collect();
     let run_s = t_run.elapsed().as_secs_f64();
     bar.finish_and_clear();
@@ -255,10 +259,12 @@ pub fn run(args: BevArgs, v: Verbosity) -> Result<bool> {
     Ok(failed == 0)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn render_one(
     renderer: &BevRenderer,
     pose: &Pose,
     scratch: &mut Scratch,
+    mask: &mut BevMask,
     dirs: &[PathBuf; 3],
     args: &BevArgs,
     seed: u64,
@@ -271,27 +277,19 @@ fn render_one(
         return Ok(Outcome { written: false });
     }
     let t0 = Instant::now();
-    let mask = renderer.render_with(pose, scratch)?;
+    renderer.render_into(pose, scratch, mask)?;
     let t1 = Instant::now();
-    let vis = visibility_mask(&mask, seed);
+    let vis = visibility_mask(mask, seed);
     let t2 = Instant::now();
-    fsio::write_atomic(
-        &sem,
-        &npy::encode(
-            Dtype::Bool,
-            &[MASK_SIZE, MASK_SIZE, NUM_CLASSES],
-            mask.as_bytes(),
-        ),
-    )?;
-    fsio::write_atomic(
-        &flood,
-        &npy::encode(Dtype::U8, &[MASK_SIZE, MASK_SIZE], &vis.data),
-    )?;
+    let sem_header = npy::header(Dtype::Bool, &[MASK_SIZE, MASK_SIZE, NUM_CLASSES]);
+    fsio::write_atomic_parts(&sem, &[&sem_header, mask.as_bytes()])?;
+    let flood_header = npy::header(Dtype::U8, &[MASK_SIZE, MASK_SIZE]);
+    fsio::write_atomic_parts(&flood, &[&flood_header, &vis.data])?;
     if args.preview {
         let title = format!("{} {}", renderer.style().name, pose.id);
         fsio::write_atomic(
             &preview,
-            &mapit_bev::preview::preview_png(&mask, Some(&vis), &title),
+            &mapit_bev::preview::preview_png(mask, Some(&vis), &title),
         )?;
     }
     let t3 = Instant::now();

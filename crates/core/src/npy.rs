@@ -73,6 +73,14 @@ pub fn encode(dtype: Dtype, shape: &[usize], data: &[u8]) -> Vec<u8> {
         data.len(),
         "npy: data does not match shape"
     );
+    let mut out = header(dtype, shape);
+    out.extend_from_slice(data);
+    out
+}
+
+/// The header of a `.npy` file for `shape`; the element bytes follow it.
+/// Writing header and data separately saves copying large arrays.
+pub fn header(dtype: Dtype, shape: &[usize]) -> Vec<u8> {
     let shape_txt = match shape {
         [one] => format!("({one},)"),
         _ => format!(
@@ -94,11 +102,10 @@ pub fn encode(dtype: Dtype, shape: &[usize], data: &[u8]) -> Vec<u8> {
     let unpadded = 10 + header.len() + 1;
     header.push_str(&" ".repeat((64 - unpadded % 64) % 64));
     header.push('\n');
-    let mut out = Vec::with_capacity(10 + header.len() + data.len());
+    let mut out = Vec::with_capacity(10 + header.len());
     out.extend_from_slice(b"\x93NUMPY\x01\x00");
     out.extend_from_slice(&(header.len() as u16).to_le_bytes());
     out.extend_from_slice(header.as_bytes());
-    out.extend_from_slice(data);
     out
 }
 

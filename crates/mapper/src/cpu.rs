@@ -107,7 +107,7 @@ impl CpuBackend {
                 .to_vec(),
             scale_classifier: PackedB::from_nk(sc.data(), s, l),
             scale_bias: tensor(weights, "scale_classifier.bias").data().to_vec(),
-            decoder: Decoder::new(weights, &config),
+            decoder: Decoder::new(weights),
             config,
         }
     }

@@ -5,7 +5,6 @@
 //! the preceding convolution when the decoder is built. InstanceNorm has no
 //! parameters and uses per-map statistics, so it runs at inference.
 
-use crate::config::MapperConfig;
 use crate::ops::conv::Conv2d;
 use crate::ops::norm::instance_norm_hwc;
 use crate::ops::resize::resize_bilinear_hwc;
@@ -156,7 +155,7 @@ pub struct Decoder {
 
 impl Decoder {
     /// Builds the decoder from validated weights.
-    pub fn new(weights: &Weights, _config: &MapperConfig) -> Self {
+    pub fn new(weights: &Weights) -> Self {
         let layer = |i: usize, stride: usize| {
             [
                 BasicBlock::new(weights, &format!("layer{i}.0"), stride, i > 1),

@@ -372,6 +372,33 @@ mod tests {
     }
 
     #[test]
+    fn sizes_round_half_to_even_like_python() {
+        // 144 · 150/192 = 112.5 → Python's round gives 112, not 113.
+        let cam = Camera {
+            width: 192,
+            height: 144,
+            fx: 150.0,
+            fy: 150.0,
+            cx: 96.0,
+            cy: 72.0,
+        };
+        let opts = PreprocessOptions {
+            target_size: 150,
+            pad_to_square: false,
+            ..Default::default()
+        };
+        let p = preprocess(&vec![128; 192 * 144 * 3], 192, 144, &cam, None, &opts).unwrap();
+        assert_eq!(p.image.shape(), [3, 112, 150]);
+        assert_eq!((p.camera.width, p.camera.height), (150, 112));
+        // A constant image stays constant through the antialiased resize.
+        assert!(p
+            .image
+            .data()
+            .iter()
+            .all(|&v| (v - 128.0 / 255.0).abs() < 1e-6));
+    }
+
+    #[test]
     fn identity_without_gravity_pads_top_left() {
         let cam = Camera {
             width: 4,

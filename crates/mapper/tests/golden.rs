@@ -321,3 +321,28 @@ fn corrupted_checkpoints_do_not_panic() {
     }
     assert!(failures > 0);
 }
+
+/// A protocol-4 pickle with two tensors (one float64) parses, then fails
+/// validation with the full listing.
+#[test]
+fn protocol4_partial_checkpoint_is_listed() {
+    let err = Weights::from_bytes(&read("partial_protocol4.pt")).unwrap_err();
+    let WeightsError::Mismatch(m) = &err else {
+        panic!("{err}")
+    };
+    assert!(m
+        .missing
+        .contains(&"image_encoder.backbone_model.cls_token".to_string()));
+    // 276 tensors, less the 2 present and the 16 optional ones.
+    assert_eq!(m.missing.len(), 258);
+    assert!(m.unexpected.is_empty());
+    assert_eq!(m.misshapen.len(), 1);
+    assert_eq!(m.misshapen[0].name, "scale_classifier.weight");
+    assert_eq!(
+        (
+            m.misshapen[0].expected.clone(),
+            m.misshapen[0].found.clone()
+        ),
+        (vec![32, 128], vec![32, 16])
+    );
+}

@@ -46,7 +46,6 @@ mod json;
 pub mod model;
 pub mod multipolygon;
 mod pbf;
-mod protobuf;
 pub mod tags;
 mod xml;
 

@@ -4,15 +4,15 @@
 //! (`BlobHeader` + `Blob`, raw or zlib), an `OSMHeader` block first, then
 //! `OSMData` primitive blocks with a string table and groups of nodes,
 //! DenseNodes, ways and relations, all delta-coded. This module decodes that
-//! schema by hand on top of [`crate::protobuf`], into the common model.
+//! schema by hand on top of [`mapit_core::wire`], into the common model.
 
 use crate::builder::{Builder, RawRelation, RawWay};
 use crate::error::{Format, Location, OsmError, Result};
 use crate::model::{Bounds, LatLon, Member, MemberType, Node, OsmData, ReadOptions};
-use crate::protobuf::{
-    self, for_each_varint, push_delta_sint64, push_varints, zigzag, Message, WireError,
-};
 use crate::tags::Tags;
+use mapit_core::wire::{
+    self as protobuf, for_each_varint, push_delta_sint64, push_varints, zigzag, Message, WireError,
+};
 
 const FMT: Format = Format::Pbf;
 /// The PBF spec caps a BlobHeader at 64 KiB and a Blob at 32 MiB.

@@ -119,12 +119,40 @@ pub fn gelu(x: f32) -> f32 {
     } else {
         erfc_tail(-z)
     };
-    (0.5 * x * phi2) as f32
+    let y = (0.5 * x * phi2) as f32;
+    // Flush the far negative tail (|y| < 1e-30, x < −11.3) to zero: tiny
+    // values there would turn subnormal downstream and stall the fc2 GEMM.
+    // PyTorch's own float GELU is already exactly 0 from x ≈ −5.5 on.
+    if y.abs() < 1e-30 {
+        0.0
+    } else {
+        y
+    }
 }
 
 /// Applies [`gelu`] in place.
+///
+/// Most activations fall in |x| < 2√2, where GELU is one polynomial; that
+/// branch-free form runs vectorised over a block, and the few tail values
+/// are then recomputed from the saved inputs.
 pub fn gelu_inplace(xs: &mut [f32]) {
-    super::par::for_each_chunk(xs, 1 << 14, |_, c| c.iter_mut().for_each(|v| *v = gelu(*v)));
+    const TAIL: f32 = 2.0 * std::f32::consts::SQRT_2;
+    super::par::for_each_chunk(xs, 1 << 14, |_, chunk| {
+        let mut saved = [0.0f32; 256];
+        for block in chunk.chunks_mut(256) {
+            saved[..block.len()].copy_from_slice(block);
+            for v in block.iter_mut() {
+                let x = f64::from(*v);
+                let z = (x * std::f64::consts::FRAC_1_SQRT_2).clamp(-2.0, 2.0);
+                *v = (0.5 * x * (1.0 + z * chebyshev(&ERF_SMALL, z * z * 0.5 - 1.0))) as f32;
+            }
+            for (v, &x) in block.iter_mut().zip(&saved) {
+                if x.abs() >= TAIL || x.is_nan() {
+                    *v = gelu(x);
+                }
+            }
+        }
+    });
 }
 
 /// The logistic function.
@@ -136,25 +164,35 @@ pub fn sigmoid(x: f32) -> f32 {
 /// 2 ulp of the exact value: `x = n·ln2 + r` with |r| ≤ ln2/2 (ln2 split
 /// Cody–Waite style), a degree-7 Taylor polynomial for e^r (truncation
 /// 6e-9, below `f32` resolution) and 2^n assembled in the exponent bits.
-/// Branch-free so the softmax loop vectorises.
+/// Branch-free so the softmax loop vectorises; rounding uses the 1.5·2^23
+/// trick because x86-64's baseline has no vector round instruction.
+///
+/// Results below e^-75 (3e-33) are returned as 0: after normalisation they
+/// would otherwise become subnormal, and one subnormal operand makes a
+/// vector FMA ~100× slower (it cost ~40% of the ViT-B run time). Their
+/// contribution to any attention output is below 1e-30.
 #[inline(always)]
 fn exp_nonpositive(x: f32) -> f32 {
     const LN2_HI: f32 = 0.693_359_4;
     const LN2_LO: f32 = -2.121_944_4e-4;
-    let xc = x.max(-87.0);
-    let n = (xc * std::f32::consts::LOG2_E).round();
+    const ROUND: f32 = 12_582_912.0; // 1.5 · 2^23
+    let xc = x.max(-75.0);
+    let shifted = xc * std::f32::consts::LOG2_E + ROUND;
+    let n = shifted - ROUND;
     let r = (xc - n * LN2_HI) - n * LN2_LO;
     let p = 1.0
         + r * (1.0
             + r * (0.5
-                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
-    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
-    // Below −87 the result (< 1.7e-38) underflows to zero in PyTorch too.
-    if x < -87.0 {
-        0.0
-    } else {
-        p * scale
-    }
+                + r * (1.0 / 6.0
+                    + r * (1.0 / 24.0
+                        + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
+    // n as an integer, read from the mantissa: avoids a saturating cast
+    // that would keep the loop scalar.
+    let ni = shifted.to_bits() as i32 - ROUND.to_bits() as i32;
+    let scale = f32::from_bits(((ni + 127) as u32) << 23);
+    // A bit mask rather than `if`, which LLVM would turn into a branch.
+    let keep = u32::from(x >= -75.0).wrapping_neg();
+    f32::from_bits((p * scale).to_bits() & keep)
 }
 
 /// Numerically stable softmax of a slice, in place.
@@ -169,9 +207,11 @@ pub fn softmax_inplace(xs: &mut [f32]) {
     let mut lanes = [0.0f32; 8];
     let mut chunks = xs.chunks_exact_mut(8);
     for c in &mut chunks {
-        for (v, l) in c.iter_mut().zip(lanes.iter_mut()) {
-            *v = exp_nonpositive(*v - max);
-            *l += *v;
+        // A fixed-size view lets LLVM vectorise the eight lanes.
+        let c: &mut [f32; 8] = c.try_into().expect("chunks of 8");
+        for j in 0..8 {
+            c[j] = exp_nonpositive(c[j] - max);
+            lanes[j] += c[j];
         }
     }
     for v in chunks.into_remainder() {
@@ -235,13 +275,17 @@ mod tests {
         let mut x = 0.0f32;
         while x > -90.0 {
             let (got, want) = (exp_nonpositive(x), f64::from(x).exp());
-            if want > 1e-37 {
+            if x >= -75.0 {
                 let ulp = f64::from(f32::EPSILON) * want;
-                assert!((f64::from(got) - want).abs() <= 2.0 * ulp, "exp({x}) = {got}, want {want}");
+                assert!(
+                    (f64::from(got) - want).abs() <= 2.0 * ulp,
+                    "exp({x}) = {got}, want {want}"
+                );
             }
             x -= 0.000_731;
         }
         assert_eq!(exp_nonpositive(-100.0), 0.0);
+        assert_eq!(exp_nonpositive(-75.5), 0.0);
         assert_eq!(exp_nonpositive(0.0), 1.0);
     }
 
@@ -256,8 +300,12 @@ mod tests {
             let xe = f64::from(x32);
             let want = 0.5 * xe * slow_erfc(-xe / std::f64::consts::SQRT_2);
             let got = f64::from(gelu(x32));
-            let tol = f64::from(f32::EPSILON) * want.abs().max(1e-30);
-            assert!((got - want).abs() <= tol, "gelu({x32}) = {got}, want {want}");
+            let tol = f64::from(f32::EPSILON) * want.abs().max(1e-30)
+                + if want.abs() < 1e-30 { 1e-30 } else { 0.0 };
+            assert!(
+                (got - want).abs() <= tol,
+                "gelu({x32}) = {got}, want {want}"
+            );
             x += 0.001_37;
         }
     }
@@ -284,6 +332,26 @@ mod tests {
             (-x * x).exp() / (std::f64::consts::PI.sqrt() * f)
         } else {
             2.0 - slow_erfc(-x)
+        }
+    }
+
+    #[test]
+    fn gelu_inplace_agrees_with_scalar() {
+        let mut xs: Vec<f32> = (0..5000).map(|i| (i as f32 - 2500.0) * 0.0071).collect();
+        xs.extend([
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            2.828_427,
+            -2.828_427,
+        ]);
+        let want: Vec<f32> = xs.iter().map(|&x| gelu(x)).collect();
+        gelu_inplace(&mut xs);
+        for (g, w) in xs.iter().zip(&want) {
+            assert!(
+                g == w || (g.is_nan() && w.is_nan()) || (g - w).abs() <= 1e-7 * w.abs(),
+                "{g} vs {w}"
+            );
         }
     }
 

@@ -141,16 +141,15 @@ fn gemm_block(
                 }
             }
         }
+        let wide = wide_kernel_available();
         for cp in 0..col_panels {
             let bp = &b.data[cp * k * NR + pc * NR..cp * k * NR + (pc + kc) * NR];
             let cols = NR.min(n - cp * NR);
-            for rp in 0..row_panels {
-                let ap = &apack[rp * MR * kc..(rp + 1) * MR * kc];
-                let acc = kernel(kc, ap, bp);
+            let mut store = |rp: usize, acc: &Acc| {
                 let rmax = MR.min(rows - rp * MR);
                 for (r, acc_row) in acc.iter().enumerate().take(rmax) {
-                    let crow =
-                        &mut c[(rp * MR + r) * ldc + cp * NR..(rp * MR + r) * ldc + cp * NR + cols];
+                    let at = (rp * MR + r) * ldc + cp * NR;
+                    let crow = &mut c[at..at + cols];
                     if pc == 0 {
                         match bias {
                             Bias::None => crow.copy_from_slice(&acc_row[..cols]),
@@ -165,6 +164,19 @@ fn gemm_block(
                             *cv += av;
                         }
                     }
+                }
+            };
+            let panel = |rp: usize| &apack[rp * MR * kc..(rp + 1) * MR * kc];
+            let mut rp = 0;
+            while rp < row_panels {
+                if wide && rp + 1 < row_panels {
+                    let [a0, a1] = kernel_pair(kc, panel(rp), panel(rp + 1), bp);
+                    store(rp, &a0);
+                    store(rp + 1, &a1);
+                    rp += 2;
+                } else {
+                    store(rp, &kernel(kc, panel(rp), bp));
+                    rp += 1;
                 }
             }
         }
@@ -202,6 +214,54 @@ unsafe fn kernel_fma(kc: usize, ap: &[f32], bp: &[f32]) -> Acc {
         }
     }
     acc
+}
+
+/// Eight rows at once with AVX-512: each 16-wide B row fills one register,
+/// so 8 accumulators keep both FMA ports busy (AVX2 would run out of
+/// registers at this size).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn kernel_pair_avx512(kc: usize, ap0: &[f32], ap1: &[f32], bp: &[f32]) -> [Acc; 2] {
+    let mut acc0 = [[0.0f32; NR]; MR];
+    let mut acc1 = [[0.0f32; NR]; MR];
+    for ((a0, a1), b) in ap0
+        .chunks_exact(MR)
+        .zip(ap1.chunks_exact(MR))
+        .zip(bp.chunks_exact(NR))
+        .take(kc)
+    {
+        for r in 0..MR {
+            for j in 0..NR {
+                acc0[r][j] = a0[r].mul_add(b[j], acc0[r][j]);
+                acc1[r][j] = a1[r].mul_add(b[j], acc1[r][j]);
+            }
+        }
+    }
+    [acc0, acc1]
+}
+
+fn wide_kernel_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+#[inline]
+fn kernel_pair(kc: usize, ap0: &[f32], ap1: &[f32], bp: &[f32]) -> [Acc; 2] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: only called when wide_kernel_available() said yes.
+        unsafe { kernel_pair_avx512(kc, ap0, ap1, bp) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        [kernel(kc, ap0, bp), kernel(kc, ap1, bp)]
+    }
 }
 
 #[inline]
