@@ -76,9 +76,32 @@ pub fn preview_png(mask: &BevMask, visibility: Option<&VisibilityMask>, title: &
         );
     }
 
-    let x0 = side as i32 + 10;
-    draw_text(&mut pm, x0, 10, &title.to_ascii_lowercase(), [0, 0, 0]);
-    for (i, class) in BevClass::PAINT_ORDER.iter().rev().enumerate() {
+    draw_legend(
+        &mut pm,
+        side as i32 + 10,
+        title,
+        &BevClass::PAINT_ORDER,
+        true,
+    );
+    if visibility.is_some() {
+        draw_text(
+            &mut pm,
+            side as i32 + 10,
+            34 + 9 * 20 + 6,
+            "shaded: hidden",
+            [90, 90, 90],
+        );
+    }
+    pm.encode_png()
+        .expect("encoding an in-memory pixmap cannot fail")
+}
+
+/// The title and a colour swatch with a name per class, top to bottom in
+/// reverse paint order (what is painted last is listed first).
+fn draw_legend(pm: &mut Pixmap, x0: i32, title: &str, classes: &[BevClass], mark_unused: bool) {
+    let mut paint = Paint::default();
+    draw_text(pm, x0, 10, &title.to_ascii_lowercase(), [0, 0, 0]);
+    for (i, class) in classes.iter().rev().enumerate() {
         let y = 34 + i as i32 * 20;
         let [r, g, b] = class.color();
         paint.set_color_rgba8(r, g, b, 255);
@@ -86,22 +109,57 @@ pub fn preview_png(mask: &BevMask, visibility: Option<&VisibilityMask>, title: &
             pm.fill_rect(rect, &paint, Transform::identity(), None);
         }
         let used = BevClass::MAPPER.contains(class);
-        let label = if used {
+        let label = if used || !mark_unused {
             class.name().to_string()
         } else {
             format!("{} (unused)", class.name())
         };
-        draw_text(
-            &mut pm,
-            x0 + 20,
-            y + 3,
-            &label,
-            if used { [0, 0, 0] } else { [120, 120, 120] },
-        );
+        let ink = if used { [0, 0, 0] } else { [120, 120, 120] };
+        draw_text(pm, x0 + 20, y + 3, &label, ink);
     }
-    if visibility.is_some() {
-        draw_text(&mut pm, x0, 34 + 9 * 20 + 6, "shaded: hidden", [90, 90, 90]);
+}
+
+/// Draws a Mapper prediction: `probabilities` is `(6, rows, cols)` in
+/// Mapper's class order, `valid` the camera frustum. As MIA's viewer does,
+/// a cell takes the colour of the first class above 0.25 (void: light grey)
+/// and cells outside the frustum are white. Row 0 (farthest) is at the
+/// top; the camera sits below the bottom centre. Returns PNG bytes.
+pub fn prediction_png(
+    probabilities: &[f32],
+    valid: &[bool],
+    rows: usize,
+    cols: usize,
+    title: &str,
+) -> Vec<u8> {
+    const CELL: u32 = 4;
+    let (w, h) = (cols as u32 * CELL, rows as u32 * CELL);
+    let mut pm = Pixmap::new(w + LEGEND_W, h.max(34 + 6 * 20 + 10)).expect("non-zero size");
+    pm.fill(Color::WHITE);
+    let stride = (w + LEGEND_W) as usize * 4;
+    let plane = rows * cols;
+    let data = pm.data_mut();
+    for r in 0..rows {
+        for c in 0..cols {
+            let i = r * cols + c;
+            let px = if !valid.get(i).copied().unwrap_or(false) {
+                [255, 255, 255]
+            } else {
+                (0..BevClass::MAPPER.len())
+                    .find(|&k| probabilities.get(k * plane + i).is_some_and(|&p| p > 0.25))
+                    .map(|k| BevClass::MAPPER[k].color())
+                    .unwrap_or([228, 228, 228])
+            };
+            for dy in 0..CELL as usize {
+                for dx in 0..CELL as usize {
+                    let o = (r * CELL as usize + dy) * stride + (c * CELL as usize + dx) * 4;
+                    data[o..o + 4].copy_from_slice(&[px[0], px[1], px[2], 255]);
+                }
+            }
+        }
     }
+    // MIA's viewer gives precedence to earlier classes: list them first.
+    let order: Vec<BevClass> = BevClass::MAPPER.iter().rev().copied().collect();
+    draw_legend(&mut pm, w as i32 + 10, title, &order, false);
     pm.encode_png()
         .expect("encoding an in-memory pixmap cannot fail")
 }

@@ -10,8 +10,12 @@ use clap::{Parser, Subcommand};
 
 mod bev_cmd;
 mod demo;
+mod eval;
 mod fsio;
+mod image_io;
 mod poses;
+mod predict;
+mod weights_cmd;
 
 /// Bird's-eye-view map data from OpenStreetMap and street photos.
 #[derive(Parser, Debug)]
@@ -33,6 +37,13 @@ enum Command {
     Bev(bev_cmd::BevArgs),
     /// Render previews for sample poses over the bundled Helsinki extract.
     Demo(demo::DemoArgs),
+    /// Predict a BEV map from one photo with MIA's Mapper model.
+    Predict(predict::PredictArgs),
+    /// Per-class IoU of predictions against a dataset's masks.
+    Eval(eval::EvalArgs),
+    /// Convert or inspect model weights.
+    #[command(subcommand)]
+    Weights(weights_cmd::WeightsCmd),
     /// Print a built-in style file, to read or to copy and edit.
     Style {
         /// `mapit` or `mia-2024`.
@@ -69,6 +80,9 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Bev(args) => bev_cmd::run(args, v),
         Command::Demo(args) => demo::run(args, v),
+        Command::Predict(args) => predict::run(args, v),
+        Command::Eval(args) => eval::run(args, v),
+        Command::Weights(cmd) => weights_cmd::run(cmd, v),
         Command::Style { name } => print_style(&name),
     };
     match result {

@@ -1,0 +1,172 @@
+//! `mapit predict`: Mapper's BEV prediction for one photo.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+use mapit_core::npy::{self, Dtype};
+use mapit_mapper::{preprocess, Camera, CpuBackend, Gravity, PreprocessOptions, Tensor, Weights};
+
+use crate::{fsio, image_io, Verbosity};
+
+/// Compute backend.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum Backend {
+    /// Multi-threaded CPU.
+    Cpu,
+    /// GPU through wgpu (Vulkan/Metal/DX12).
+    Wgpu,
+}
+
+/// Arguments of `mapit predict`.
+#[derive(Args, Debug)]
+pub struct PredictArgs {
+    /// Weights: MIA's .ckpt or a .safetensors file.
+    #[arg(long)]
+    pub weights: PathBuf,
+    /// The photo (JPEG or PNG).
+    #[arg(long)]
+    pub image: PathBuf,
+    /// PINHOLE intrinsics of the photo as fx,fy,cx,cy (COLMAP convention:
+    /// origin at the top-left corner of the top-left pixel).
+    #[arg(long, value_parser = parse_camera)]
+    pub camera: [f64; 4],
+    /// Camera roll in degrees (gravity alignment).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub roll: f64,
+    /// Camera pitch in degrees (gravity alignment).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub pitch: f64,
+    /// Long side after resizing, in pixels (MIA trains and tests at 512).
+    #[arg(long, default_value_t = 512)]
+    pub resize: usize,
+    /// Where to compute.
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub backend: Backend,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write the network input, image features, scale logits and
+    /// logits as .npy.
+    #[arg(long)]
+    pub dump_intermediates: bool,
+}
+
+fn parse_camera(s: &str) -> Result<[f64; 4], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("{x:?} is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    match v.as_slice() {
+        [fx, fy, cx, cy] if v.iter().all(|x| x.is_finite()) && *fx > 0.0 && *fy > 0.0 => {
+            Ok([*fx, *fy, *cx, *cy])
+        }
+        [_, _, _, _] => Err("focal lengths must be positive and all values finite".into()),
+        _ => Err(format!("expected fx,fy,cx,cy (4 numbers), got {}", v.len())),
+    }
+}
+
+fn tensor_npy(t: &Tensor) -> Vec<u8> {
+    npy::encode_f32(t.shape(), t.data())
+}
+
+pub fn run(args: PredictArgs, v: Verbosity) -> Result<bool> {
+    if args.backend == Backend::Wgpu {
+        bail!("this build of mapit has no wgpu backend yet; use --backend cpu");
+    }
+    let stem = args
+        .image
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .filter(|s| mapit_core::pose::is_safe_file_stem(s))
+        .with_context(|| {
+            format!(
+                "{}: cannot name output files after it",
+                args.image.display()
+            )
+        })?
+        .to_string();
+    let t0 = Instant::now();
+    let bytes = fsio::read(&args.weights)?;
+    let weights =
+        Weights::from_bytes(&bytes).with_context(|| format!("{}", args.weights.display()))?;
+    drop(bytes);
+    let model = CpuBackend::new(&weights);
+    let t_load = t0.elapsed();
+    let img = image_io::decode(&args.image)?;
+    let [fx, fy, cx, cy] = args.camera;
+    let camera = Camera {
+        width: img.width,
+        height: img.height,
+        fx,
+        fy,
+        cx,
+        cy,
+    };
+    let gravity = Some(Gravity {
+        roll: args.roll,
+        pitch: args.pitch,
+    });
+    let options = PreprocessOptions {
+        target_size: args.resize,
+        ..PreprocessOptions::default()
+    };
+    let input = preprocess(&img.data, img.width, img.height, &camera, gravity, &options)
+        .with_context(|| format!("preprocessing {}", args.image.display()))?;
+    let t1 = Instant::now();
+    let p = model
+        .predict(&input)
+        .with_context(|| format!("running the model on {}", args.image.display()))?;
+    let t_forward = t1.elapsed();
+
+    fsio::create_dir(&args.out)?;
+    let out = |suffix: &str| -> PathBuf { args.out.join(format!("{stem}_{suffix}")) };
+    let shape = p.probabilities.shape().to_vec();
+    let (rows, cols) = (shape[1], shape[2]);
+    fsio::write_atomic(&out("prob.npy"), &tensor_npy(&p.probabilities))?;
+    let valid: Vec<u8> = p.valid.iter().map(|&b| b as u8).collect();
+    fsio::write_atomic(
+        &out("valid.npy"),
+        &npy::encode(Dtype::Bool, &[rows, cols], &valid),
+    )?;
+    let png =
+        mapit_bev::preview::prediction_png(p.probabilities.data(), &p.valid, rows, cols, &stem);
+    fsio::write_atomic(&out("bev.png"), &png)?;
+    if args.dump_intermediates {
+        write_intermediates(&out, &input.image, &p)?;
+    }
+    if !v.quiet {
+        eprintln!(
+            "{}: weights {:.2} s, forward {:.2} s (cpu, {} threads) → {}",
+            args.image.display(),
+            t_load.as_secs_f64(),
+            t_forward.as_secs_f64(),
+            rayon::current_num_threads(),
+            out("prob.npy").display()
+        );
+    }
+    Ok(true)
+}
+
+fn write_intermediates(
+    out: &dyn Fn(&str) -> PathBuf,
+    preprocessed: &Tensor,
+    p: &mapit_mapper::Prediction,
+) -> Result<()> {
+    let items: [(&str, &Tensor); 5] = [
+        ("preprocessed.npy", preprocessed),
+        ("network_input.npy", &p.network_input),
+        ("features.npy", &p.image_features),
+        ("scales.npy", &p.scale_logits),
+        ("logits.npy", &p.logits),
+    ];
+    for (name, t) in items {
+        fsio::write_atomic(&out(name), &tensor_npy(t))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,245 @@
+//! `mapit predict`, `mapit weights` and `mapit eval` end to end, against the
+//! PyTorch reference's golden files (tests/mapper_reference/).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn golden(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../mapper/tests/golden")
+        .join(name)
+}
+
+fn mapit(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_mapit"))
+        .args(args)
+        .output()
+        .expect("run mapit")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mapit-predict-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn npy(path: &Path) -> mapit_core::npy::Array {
+    mapit_core::npy::decode(&std::fs::read(path).unwrap())
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The reference's input photo (Lund 01, 224×168) as a PNG file.
+fn reference_photo(dir: &Path) -> PathBuf {
+    let rgb = npy(&golden("input_rgb.npy"));
+    assert_eq!(rgb.shape, vec![168, 224, 3]);
+    let path = dir.join("lund01.png");
+    let f = std::fs::File::create(&path).unwrap();
+    let mut enc = png::Encoder::new(f, 224, 168);
+    enc.set_color(png::ColorType::Rgb);
+    enc.write_header()
+        .unwrap()
+        .write_image_data(&rgb.data)
+        .unwrap();
+    path
+}
+
+fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn predict_matches_the_pytorch_reference_end_to_end() {
+    let dir = tmp("e2e");
+    let photo = reference_photo(&dir);
+    let out = dir.join("out");
+    // Camera and angles as the reference used them (golden/meta.json).
+    let r = mapit(&[
+        "predict",
+        "--weights",
+        golden("weights.ckpt").to_str().unwrap(),
+        "--image",
+        photo.to_str().unwrap(),
+        "--camera",
+        "217.77777777777777,217.77777777777777,112,84",
+        "--roll",
+        "3",
+        "--pitch",
+        "-4",
+        "--resize",
+        "160",
+        "--out",
+        out.to_str().unwrap(),
+        "--dump-intermediates",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let prob = npy(&out.join("lund01_prob.npy"));
+    assert_eq!(prob.shape, vec![6, 100, 100]);
+    let want = npy(&golden("probabilities.npy")).to_f32().unwrap();
+    let d = max_abs_diff(&prob.to_f32().unwrap(), &want);
+    assert!(d <= 1e-4, "max |Δp| = {d}");
+    let logits = npy(&out.join("lund01_logits.npy")).to_f32().unwrap();
+    let d = max_abs_diff(&logits, &npy(&golden("logits.npy")).to_f32().unwrap());
+    assert!(d <= 5e-5, "max |Δlogit| = {d}");
+    let valid = npy(&out.join("lund01_valid.npy"));
+    assert_eq!(valid.data, npy(&golden("valid_bev.npy")).data);
+    for f in [
+        "lund01_bev.png",
+        "lund01_preprocessed.npy",
+        "lund01_features.npy",
+        "lund01_scales.npy",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+}
+
+#[test]
+fn weights_convert_round_trips_and_eval_scores_a_perfect_prediction() {
+    let dir = tmp("conv");
+    let st = dir.join("w.safetensors");
+    let r = mapit(&[
+        "weights",
+        "convert",
+        golden("weights.ckpt").to_str().unwrap(),
+        "-o",
+        st.to_str().unwrap(),
+        "--f16",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(&std::fs::read(&st).unwrap()[8..9], b"{");
+    let r = mapit(&["weights", "inspect", st.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&r.stdout).contains("tensors"));
+    // A weights file cut short is an error naming the file, not a panic.
+    let cut = dir.join("cut.ckpt");
+    let bytes = std::fs::read(golden("weights.ckpt")).unwrap();
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let r = mapit(&["weights", "inspect", cut.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("cut.ckpt"));
+
+    // eval: a prediction that equals the ground truth inside the frustum
+    // scores IoU 1 for every class present, and a class predicted where
+    // there is none drops to 0.
+    let (pred, gt) = (dir.join("pred"), dir.join("gt"));
+    std::fs::create_dir_all(&pred).unwrap();
+    std::fs::create_dir_all(gt.join("semantic_masks")).unwrap();
+    std::fs::create_dir_all(gt.join("flood_fill")).unwrap();
+    let mut mask = vec![0u8; 224 * 224 * 9];
+    let mut prob = vec![0f32; 6 * 100 * 100];
+    for r in 0..100 {
+        for c in 0..100 {
+            let full = ((12 + r) * 224 + 62 + c) * 9;
+            if c < 50 {
+                mask[full] = 1; // road on the left half
+                prob[r * 100 + c] = 0.9;
+            }
+            if r < 10 {
+                prob[3 * 10_000 + r * 100 + c] = 0.8; // building: never in the truth
+            }
+        }
+    }
+    use mapit_core::npy::{encode, encode_f32, Dtype};
+    std::fs::write(
+        gt.join("semantic_masks/s1.npy"),
+        encode(Dtype::Bool, &[224, 224, 9], &mask),
+    )
+    .unwrap();
+    std::fs::write(
+        gt.join("flood_fill/s1.npy"),
+        encode(Dtype::U8, &[224, 224], &vec![0; 224 * 224]),
+    )
+    .unwrap();
+    std::fs::write(pred.join("s1_prob.npy"), encode_f32(&[6, 100, 100], &prob)).unwrap();
+    std::fs::write(
+        pred.join("s1_valid.npy"),
+        encode(Dtype::Bool, &[100, 100], &vec![1; 10_000]),
+    )
+    .unwrap();
+    let r = mapit(&[
+        "eval",
+        "--pred",
+        pred.to_str().unwrap(),
+        "--gt",
+        gt.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(pred.join("eval.json")).unwrap()).unwrap();
+    let iou = &report["iou"];
+    assert!((iou[0][1].as_f64().unwrap() - 1.0).abs() < 1e-6, "{report}");
+    assert_eq!(iou[3][1].as_f64().unwrap(), 0.0);
+    // Pooled: TP 5000 road; FP 1000 building → 5000 / 6000.
+    assert!(
+        (report["miou_pooled"].as_f64().unwrap() - 5000.0 / 6000.0).abs() < 1e-9,
+        "{report}"
+    );
+    assert!((report["miou_road_sidewalk"].as_f64().unwrap() - 0.5).abs() < 1e-6);
+}
+
+#[test]
+fn predict_reads_a_real_jpeg_and_rejects_what_does_not_decode() {
+    let dir = tmp("jpeg");
+    let photo = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/fixtures/images/lund/05.jpg");
+    let out = dir.join("out");
+    // 1024×768, FocalLengthIn35mmFilm 35: f ≈ 0.9722 · 1024 px.
+    let r = mapit(&[
+        "predict",
+        "--weights",
+        golden("weights.safetensors").to_str().unwrap(),
+        "--image",
+        photo.to_str().unwrap(),
+        "--camera",
+        "995.5,995.5,512,384",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let p = npy(&out.join("05_prob.npy")).to_f32().unwrap();
+    assert!(p.iter().all(|v| (0.0..=1.0).contains(v)));
+    let valid = npy(&out.join("05_valid.npy")).data;
+    // The frustum: open straight ahead far away, closed at the near corners.
+    assert_eq!(
+        (valid[50], valid[99 * 100], valid[99 * 100 + 99]),
+        (1, 0, 0)
+    );
+    let png = std::fs::read(out.join("05_bev.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+
+    let bad = dir.join("bad.jpg");
+    std::fs::write(&bad, b"\xFF\xD8 not really a jpeg").unwrap();
+    let r = mapit(&[
+        "predict",
+        "--weights",
+        golden("weights.safetensors").to_str().unwrap(),
+        "--image",
+        bad.to_str().unwrap(),
+        "--camera",
+        "995.5,995.5,512,384",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("bad.jpg") && err.contains("does not decode"),
+        "{err}"
+    );
+    let r = mapit(&[
+        "predict",
+        "--weights",
+        "x",
+        "--image",
+        "y",
+        "--camera",
+        "1,2,3",
+        "--out",
+        "z",
+    ]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("fx,fy,cx,cy"));
+}
