@@ -44,6 +44,10 @@ pub struct BevArgs {
     /// present (by default they are skipped and counted).
     #[arg(long)]
     pub keep_partial_ways: bool,
+    /// Rasteriser: `coverage` (exact area, fast, the default) or `tiny-skia`
+    /// (tiny-skia's supersampled fill, the reference).
+    #[arg(long, value_enum, default_value = "coverage")]
+    pub rasterizer: RasterizerArg,
     /// Render again even where all outputs exist.
     #[arg(long)]
     pub overwrite: bool,
@@ -54,6 +58,15 @@ pub struct BevArgs {
     /// --poses), write everything, and print load time and masks per second.
     #[arg(long, value_name = "N")]
     pub bench: Option<usize>,
+}
+
+/// Rasteriser on the command line.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum RasterizerArg {
+    /// Exact-area coverage accumulation.
+    Coverage,
+    /// tiny-skia's anti-aliased fill.
+    TinySkia,
 }
 
 /// Driving side on the command line.
@@ -110,8 +123,12 @@ pub fn run(args: BevArgs, v: Verbosity) -> Result<bool> {
         .with_context(|| format!("{}", args.osm.display()))?;
     let parse_s = t_parse.elapsed().as_secs_f64();
     let t_scene = Instant::now();
-    let renderer = BevRenderer::new(&data, style, Some(options))
+    let mut renderer = BevRenderer::new(&data, style, Some(options))
         .with_context(|| format!("{}", args.osm.display()))?;
+    renderer.set_rasterizer(match args.rasterizer {
+        RasterizerArg::Coverage => mapit_bev::Rasterizer::Coverage,
+        RasterizerArg::TinySkia => mapit_bev::Rasterizer::TinySkia,
+    });
     let scene_s = t_scene.elapsed().as_secs_f64();
     let load_s = t_load.elapsed().as_secs_f64();
     let stats = &renderer.scene().stats;

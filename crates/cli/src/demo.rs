@@ -40,6 +40,7 @@ pub fn run(args: DemoArgs, v: Verbosity) -> Result<bool> {
             preview: true,
             keep_partial_ways: true,
             overwrite: true,
+            rasterizer: bev_cmd::RasterizerArg::Coverage,
             threads: None,
             bench: None,
         };

@@ -4,8 +4,8 @@
 //! reporting the yield of every stage ([`FilterReport`]).
 //!
 //! The record types of this crate implement [`Columns`]:
-//! [`ImageEntity`](crate::graph::ImageEntity) (the Graph metadata of Stage
-//! 2/3) and [`ImagePoint`](crate::mvt::ImagePoint) (tile points, for
+//! [`ImageEntity`] (the Graph metadata of Stage
+//! 2/3) and [`ImagePoint`] (tile points, for
 //! filtering on `captured_at`/`is_pano` *before* any metadata request, MIA
 //! weakness §6.21). Column names are MIA's flattened DataFrame names
 //! ([`Column`]): `computed_geometry.coordinates`, `sfm_cluster.id`, …; `make`
@@ -124,7 +124,10 @@ impl Column {
 
     /// The column called `name` (MIA's flattened name).
     pub fn from_name(name: &str) -> Option<Column> {
-        Column::ALL.iter().find(|(_, n)| *n == name).map(|(c, _)| *c)
+        Column::ALL
+            .iter()
+            .find(|(_, n)| *n == name)
+            .map(|(c, _)| *c)
     }
 
     /// The column's name.
@@ -171,7 +174,10 @@ pub trait Columns {
 /// MIA's `make`/`model` normalisation: lower-case, then remove every `' '`
 /// and `'_'` (hyphens and dots stay): `"iPhone 12 Pro"` → `iphone12pro`.
 pub fn normalize_make_model(s: &str) -> String {
-    s.to_lowercase().chars().filter(|&c| c != ' ' && c != '_').collect()
+    s.to_lowercase()
+        .chars()
+        .filter(|&c| c != ' ' && c != '_')
+        .collect()
 }
 
 fn opt_num<'a>(v: Option<f64>) -> Cell<'a> {
@@ -185,7 +191,11 @@ impl Columns for ImageEntity {
     fn column(&self, column: Column) -> Cell<'_> {
         use Column::*;
         let geo = |g: &Option<crate::graph::GeoPoint>, part: usize| {
-            opt_num(g.as_ref().and_then(|g| g.lon_lat()).map(|(lon, lat)| if part == 0 { lon } else { lat }))
+            opt_num(
+                g.as_ref()
+                    .and_then(|g| g.lon_lat())
+                    .map(|(lon, lat)| if part == 0 { lon } else { lat }),
+            )
         };
         match column {
             Id => Cell::Str(Cow::Borrowed(&self.id)),
@@ -210,14 +220,12 @@ impl Columns for ImageEntity {
             Thumb2048Url => opt_str(self.thumb_2048_url.as_deref()),
             ThumbOriginalUrl => opt_str(self.thumb_original_url.as_deref()),
             Sequence => opt_str(self.sequence.as_deref()),
-            Make => self
-                .make
-                .as_deref()
-                .map_or(Cell::Missing, |s| Cell::Str(Cow::Owned(normalize_make_model(s)))),
-            Model => self
-                .model
-                .as_deref()
-                .map_or(Cell::Missing, |s| Cell::Str(Cow::Owned(normalize_make_model(s)))),
+            Make => self.make.as_deref().map_or(Cell::Missing, |s| {
+                Cell::Str(Cow::Owned(normalize_make_model(s)))
+            }),
+            Model => self.model.as_deref().map_or(Cell::Missing, |s| {
+                Cell::Str(Cow::Owned(normalize_make_model(s)))
+            }),
             IsPano => self.is_pano.map_or(Cell::Missing, Cell::Bool),
             QualityScore => opt_num(self.quality_score),
             ExifOrientation => opt_num(self.exif_orientation.map(|v| v as f64)),
@@ -413,7 +421,9 @@ impl FilterFn {
                 from_year.map(|y| year_start_ms(y) as f64),
                 to_year.map(|y| year_start_ms(y) as f64),
             ),
-            FilterFn::QualityScore { from, to } => in_range(r.column(Column::QualityScore).num(), *from, *to),
+            FilterFn::QualityScore { from, to } => {
+                in_range(r.column(Column::QualityScore).num(), *from, *to)
+            }
             FilterFn::AngleDiscrepancy { thresh, less_than } => {
                 let (Some(a), Some(b)) = (
                     r.column(Column::ComputedCompassAngle).num(),
@@ -439,7 +449,9 @@ impl FilterFn {
                 let three = |c| matches!(r.column(c), Cell::List(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()));
                 three(Column::ComputedRotation)
                     && three(Column::CameraParameters)
-                    && r.column(Column::ComputedAltitude).num().is_some_and(f64::is_finite)
+                    && r.column(Column::ComputedAltitude)
+                        .num()
+                        .is_some_and(f64::is_finite)
                     && r.column(Column::ComputedGeometryLat).num().is_some()
                     && r.column(Column::ComputedGeometryLong).num().is_some()
             }
@@ -515,7 +527,13 @@ pub struct FilterReport {
 
 impl fmt::Display for FilterReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let pct = |k: usize, n: usize| if n == 0 { 0.0 } else { 100.0 * k as f64 / n as f64 };
+        let pct = |k: usize, n: usize| {
+            if n == 0 {
+                0.0
+            } else {
+                100.0 * k as f64 / n as f64
+            }
+        };
         for s in &self.stages {
             writeln!(
                 f,
@@ -599,7 +617,10 @@ impl Pipeline {
                 }
                 ("filters", Yaml::Null) => {}
                 (k @ ("name" | "sequential" | "verbose" | "filters"), v) => {
-                    return Err(FilterError::Structure(format!("`{k}` cannot be {}", v.type_name())))
+                    return Err(FilterError::Structure(format!(
+                        "`{k}` cannot be {}",
+                        v.type_name()
+                    )))
                 }
                 // MIA passes only primitive top-level keys on; others are ignored.
                 _ => {}
@@ -687,7 +708,12 @@ fn parse_filter(index: usize, item: &Yaml) -> Result<Filter, FilterError> {
     let args: &Vec<(String, Yaml)> = match args {
         Yaml::Map(a) => a,
         Yaml::Null => &empty,
-        other => return Err(bad(format!("arguments are {} (expected a mapping)", other.type_name()))),
+        other => {
+            return Err(bad(format!(
+                "arguments are {} (expected a mapping)",
+                other.type_name()
+            )))
+        }
     };
     let mut a = Args {
         items: args,
@@ -865,7 +891,10 @@ mod tests {
     fn normalisation() {
         assert_eq!(normalize_make_model("iPhone 12 Pro"), "iphone12pro");
         assert_eq!(normalize_make_model("HDR-AS200V"), "hdr-as200v");
-        assert_eq!(normalize_make_model("GoPro_Fusion FS1.04.01.80.00"), "goprofusionfs1.04.01.80.00");
+        assert_eq!(
+            normalize_make_model("GoPro_Fusion FS1.04.01.80.00"),
+            "goprofusionfs1.04.01.80.00"
+        );
     }
 
     #[test]

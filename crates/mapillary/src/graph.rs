@@ -15,9 +15,11 @@
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value as Json};
 
-use crate::request::{check_id, graph_request, path_with_query, Endpoints, Request, RequestError, Token};
-use crate::time::iso8601_utc;
+use crate::request::{
+    check_id, graph_request, path_with_query, Endpoints, Request, RequestError, Token,
+};
 use crate::tiles::Bbox;
+use crate::time::iso8601_utc;
 
 /// A field of the image entity (the documented list plus what MIA asks for).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -128,7 +130,11 @@ fn fields_param(fields: &[ImageField]) -> Result<String, RequestError> {
             message: "at least one field is needed (the API returns only what is listed)".into(),
         });
     }
-    Ok(fields.iter().map(|f| f.as_str()).collect::<Vec<_>>().join(","))
+    Ok(fields
+        .iter()
+        .map(|f| f.as_str())
+        .collect::<Vec<_>>()
+        .join(","))
 }
 
 /// `GET {graph}/{image_id}?fields=…`: one image entity.
@@ -139,7 +145,10 @@ pub fn image_request(
     fields: &[ImageField],
 ) -> Result<Request, RequestError> {
     check_id("image id", image_id)?;
-    let q = path_with_query(&format!("/{image_id}"), &[("fields", fields_param(fields)?)]);
+    let q = path_with_query(
+        &format!("/{image_id}"),
+        &[("fields", fields_param(fields)?)],
+    );
     graph_request(endpoints, token, q)
 }
 
@@ -179,17 +188,24 @@ pub fn image_search_request(
 ) -> Result<Request, RequestError> {
     let mut q = vec![("fields", fields_param(fields)?)];
     if let Some(b) = search.bbox {
-        let b = Bbox::new(b.west, b.south, b.east, b.north).map_err(|e| RequestError::Parameter {
-            name: "bbox",
-            message: e.to_string(),
-        })?;
+        let b =
+            Bbox::new(b.west, b.south, b.east, b.north).map_err(|e| RequestError::Parameter {
+                name: "bbox",
+                message: e.to_string(),
+            })?;
         if b.west > b.east {
             return Err(RequestError::Parameter {
                 name: "bbox",
-                message: format!("west {} is east of east {} (split it at the antimeridian)", b.west, b.east),
+                message: format!(
+                    "west {} is east of east {} (split it at the antimeridian)",
+                    b.west, b.east
+                ),
             });
         }
-        q.push(("bbox", format!("{},{},{},{}", b.west, b.south, b.east, b.north)));
+        q.push((
+            "bbox",
+            format!("{},{},{},{}", b.west, b.south, b.east, b.north),
+        ));
     }
     if let (Some(s), Some(e)) = (search.start_captured_at_ms, search.end_captured_at_ms) {
         if s > e {
@@ -428,7 +444,9 @@ impl ApiError {
     /// Whether to retry.
     pub fn class(&self) -> ErrorClass {
         match self.kind {
-            ErrorKind::RateLimited | ErrorKind::Transient | ErrorKind::Server => ErrorClass::Retryable,
+            ErrorKind::RateLimited | ErrorKind::Transient | ErrorKind::Server => {
+                ErrorClass::Retryable
+            }
             _ => ErrorClass::Permanent,
         }
     }
@@ -448,8 +466,15 @@ impl ApiError {
 /// 404 is a missing object; then 403; any other status is a bad request.
 pub fn classify_error(status: u16, body: &[u8]) -> ApiError {
     let json: Option<Json> = serde_json::from_slice(body).ok();
-    let err = json.as_ref().and_then(|j| j.get("error")).filter(|e| e.is_object());
-    let s = |k: &str| err.and_then(|e| e.get(k)).and_then(Json::as_str).map(str::to_owned);
+    let err = json
+        .as_ref()
+        .and_then(|j| j.get("error"))
+        .filter(|e| e.is_object());
+    let s = |k: &str| {
+        err.and_then(|e| e.get(k))
+            .and_then(Json::as_str)
+            .map(str::to_owned)
+    };
     let i = |k: &str| err.and_then(|e| e.get(k)).and_then(Json::as_i64);
     let message = s("message").unwrap_or_else(|| {
         let text = String::from_utf8_lossy(body);
@@ -462,22 +487,25 @@ pub fn classify_error(status: u16, body: &[u8]) -> ApiError {
     });
     let error_type = s("type");
     let code = i("code");
-    let is_transient = err.and_then(|e| e.get("is_transient")).and_then(Json::as_bool);
-    let kind = if code == Some(190) || error_type.as_deref() == Some("OAuthException") || status == 401 {
-        ErrorKind::InvalidToken
-    } else if code == Some(4) || status == 429 {
-        ErrorKind::RateLimited
-    } else if is_transient == Some(true) {
-        ErrorKind::Transient
-    } else if (500..600).contains(&status) {
-        ErrorKind::Server
-    } else if code == Some(100) || status == 404 {
-        ErrorKind::NotFound
-    } else if status == 403 {
-        ErrorKind::Forbidden
-    } else {
-        ErrorKind::BadRequest
-    };
+    let is_transient = err
+        .and_then(|e| e.get("is_transient"))
+        .and_then(Json::as_bool);
+    let kind =
+        if code == Some(190) || error_type.as_deref() == Some("OAuthException") || status == 401 {
+            ErrorKind::InvalidToken
+        } else if code == Some(4) || status == 429 {
+            ErrorKind::RateLimited
+        } else if is_transient == Some(true) {
+            ErrorKind::Transient
+        } else if (500..600).contains(&status) {
+            ErrorKind::Server
+        } else if code == Some(100) || status == 404 {
+            ErrorKind::NotFound
+        } else if status == 403 {
+            ErrorKind::Forbidden
+        } else {
+            ErrorKind::BadRequest
+        };
     ApiError {
         status,
         kind,
@@ -526,12 +554,17 @@ fn entity_from_json(status: u16, v: Json, index: Option<usize>) -> Result<ImageE
         Some(Json::Number(n)) => n.to_string(),
         _ => return Err(malformed(status, format!("{} has no \"id\"", where_()))),
     };
-    serde_json::from_value(v).map_err(|e| malformed(status, format!("image {id} ({}): {e}", where_())))
+    serde_json::from_value(v)
+        .map_err(|e| malformed(status, format!("image {id} ({}): {e}", where_())))
 }
 
 /// Parses an image entity response. With `expected_id`, an entity whose id
 /// differs is an error (a proxy or cache answering for the wrong image).
-pub fn parse_image(status: u16, body: &[u8], expected_id: Option<&str>) -> Result<ImageEntity, ApiError> {
+pub fn parse_image(
+    status: u16,
+    body: &[u8],
+    expected_id: Option<&str>,
+) -> Result<ImageEntity, ApiError> {
     let v = success_json(status, body)?;
     let e = entity_from_json(status, v, None)?;
     if let Some(want) = expected_id {
@@ -550,7 +583,10 @@ fn data_array(status: u16, body: &[u8]) -> Result<Vec<Json>, ApiError> {
     match v {
         Json::Object(mut m) => match m.remove("data") {
             Some(Json::Array(a)) => Ok(a),
-            _ => Err(malformed(status, "collection without a \"data\" array".into())),
+            _ => Err(malformed(
+                status,
+                "collection without a \"data\" array".into(),
+            )),
         },
         _ => Err(malformed(status, "collection is not a JSON object".into())),
     }
@@ -600,14 +636,26 @@ mod tests {
     #[test]
     fn builders() {
         let e = Endpoints::default();
-        let r = image_request(&e, &tok(), "135511895288847", &[ImageField::Id, ImageField::Geometry]).unwrap();
-        assert_eq!(r.url(), "https://graph.mapillary.com/135511895288847?fields=id,geometry");
+        let r = image_request(
+            &e,
+            &tok(),
+            "135511895288847",
+            &[ImageField::Id, ImageField::Geometry],
+        )
+        .unwrap();
+        assert_eq!(
+            r.url(),
+            "https://graph.mapillary.com/135511895288847?fields=id,geometry"
+        );
         assert_eq!(r.header("Authorization"), Some("OAuth MLY|1|abc"));
         assert!(image_request(&e, &tok(), "1/../2", &MIA_IMAGE_FIELDS).is_err());
         assert!(image_request(&e, &tok(), "1", &[]).is_err());
 
         let r = sequence_image_ids_request(&e, &tok(), "7nfcwfvjdtphz7yj6zat6a").unwrap();
-        assert_eq!(r.url(), "https://graph.mapillary.com/image_ids?sequence_id=7nfcwfvjdtphz7yj6zat6a");
+        assert_eq!(
+            r.url(),
+            "https://graph.mapillary.com/image_ids?sequence_id=7nfcwfvjdtphz7yj6zat6a"
+        );
 
         let s = ImageSearch {
             bbox: Some(Bbox::new(12.967, 55.597, 13.008, 55.607).unwrap()),
@@ -624,26 +672,63 @@ mod tests {
              &start_captured_at=2017-01-01T00:00:00Z&end_captured_at=2019-07-21T14:57:53Z\
              &organization_id=5&sequence_ids=a1,b2&limit=2000"
         );
-        let bad = |s: ImageSearch| image_search_request(&e, &tok(), &s, &[ImageField::Id]).unwrap_err();
-        assert!(matches!(bad(ImageSearch { limit: Some(0), ..Default::default() }), RequestError::Parameter { name: "limit", .. }));
-        assert!(matches!(bad(ImageSearch { limit: Some(2001), ..Default::default() }), RequestError::Parameter { name: "limit", .. }));
+        let bad =
+            |s: ImageSearch| image_search_request(&e, &tok(), &s, &[ImageField::Id]).unwrap_err();
         assert!(matches!(
-            bad(ImageSearch { bbox: Some(Bbox { west: 10.0, south: 0.0, east: -10.0, north: 1.0 }), ..Default::default() }),
+            bad(ImageSearch {
+                limit: Some(0),
+                ..Default::default()
+            }),
+            RequestError::Parameter { name: "limit", .. }
+        ));
+        assert!(matches!(
+            bad(ImageSearch {
+                limit: Some(2001),
+                ..Default::default()
+            }),
+            RequestError::Parameter { name: "limit", .. }
+        ));
+        assert!(matches!(
+            bad(ImageSearch {
+                bbox: Some(Bbox {
+                    west: 10.0,
+                    south: 0.0,
+                    east: -10.0,
+                    north: 1.0
+                }),
+                ..Default::default()
+            }),
             RequestError::Parameter { name: "bbox", .. }
         ));
         assert!(matches!(
-            bad(ImageSearch { start_captured_at_ms: Some(2), end_captured_at_ms: Some(1), ..Default::default() }),
-            RequestError::Parameter { name: "start_captured_at", .. }
+            bad(ImageSearch {
+                start_captured_at_ms: Some(2),
+                end_captured_at_ms: Some(1),
+                ..Default::default()
+            }),
+            RequestError::Parameter {
+                name: "start_captured_at",
+                ..
+            }
         ));
         assert!(matches!(
-            bad(ImageSearch { sequence_ids: vec!["a,b".into()], ..Default::default() }),
-            RequestError::Id { what: "sequence id", .. }
+            bad(ImageSearch {
+                sequence_ids: vec!["a,b".into()],
+                ..Default::default()
+            }),
+            RequestError::Id {
+                what: "sequence id",
+                ..
+            }
         ));
     }
 
     #[test]
     fn classification_without_a_json_body() {
-        assert_eq!(classify_error(502, b"<html>Bad gateway</html>").kind, ErrorKind::Server);
+        assert_eq!(
+            classify_error(502, b"<html>Bad gateway</html>").kind,
+            ErrorKind::Server
+        );
         assert!(classify_error(503, b"").is_retryable());
         assert_eq!(classify_error(429, b"").kind, ErrorKind::RateLimited);
         assert_eq!(classify_error(401, b"").kind, ErrorKind::InvalidToken);
@@ -653,8 +738,17 @@ mod tests {
         // A 200 with an error object is still an error.
         let e = parse_image(200, br#"{"error":{"message":"x","code":100}}"#, None).unwrap_err();
         assert_eq!(e.kind, ErrorKind::NotFound);
-        assert_eq!(parse_image(200, b"not json", None).unwrap_err().kind, ErrorKind::Malformed);
-        assert_eq!(parse_image(200, br#"{"height":1}"#, None).unwrap_err().kind, ErrorKind::Malformed);
-        assert_eq!(parse_image_ids(200, br#"{"data":{}}"#).unwrap_err().kind, ErrorKind::Malformed);
+        assert_eq!(
+            parse_image(200, b"not json", None).unwrap_err().kind,
+            ErrorKind::Malformed
+        );
+        assert_eq!(
+            parse_image(200, br#"{"height":1}"#, None).unwrap_err().kind,
+            ErrorKind::Malformed
+        );
+        assert_eq!(
+            parse_image_ids(200, br#"{"data":{}}"#).unwrap_err().kind,
+            ErrorKind::Malformed
+        );
     }
 }

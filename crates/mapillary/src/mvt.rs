@@ -211,10 +211,14 @@ impl Layer {
         &'a self,
         feature: &'a Feature,
     ) -> impl Iterator<Item = (&'a str, &'a PropValue)> + 'a {
-        feature
-            .tags
-            .iter()
-            .map(|&(k, v)| (self.keys[k as usize].as_str(), &self.values[v as usize]))
+        // Decoded tags are checked against the tables; a hand-built feature
+        // with a bad index simply has no such property.
+        feature.tags.iter().filter_map(|&(k, v)| {
+            Some((
+                self.keys.get(k as usize)?.as_str(),
+                self.values.get(v as usize)?,
+            ))
+        })
     }
 
     /// One property of a feature (the last one, should a key repeat).
@@ -547,9 +551,7 @@ fn decode_geometry(kind: GeomType, cmds: &[u64]) -> Result<Geometry, String> {
 /// an exterior ring, which is clockwise on screen with y down).
 fn ring_area(ring: &[[i32; 2]]) -> f64 {
     ring.windows(2)
-        .map(|w| {
-            f64::from(w[0][0]) * f64::from(w[1][1]) - f64::from(w[1][0]) * f64::from(w[0][1])
-        })
+        .map(|w| f64::from(w[0][0]) * f64::from(w[1][1]) - f64::from(w[1][0]) * f64::from(w[0][1]))
         .sum()
 }
 
@@ -603,7 +605,7 @@ impl ImagePoint {
             return Err(bad("geometry", "no such feature".into()));
         };
         let p = match &f.geometry {
-            Geometry::Points(p) => p[0],
+            Geometry::Points(p) if !p.is_empty() => p[0],
             other => return Err(bad("geometry", format!("is not a point: {other:?}"))),
         };
         let [lon, lat] = layer.to_lonlat(tile, p);

@@ -82,7 +82,11 @@ impl Projection {
         let mut p = Projection {
             origin: [lat, lon, alt],
             origin_ecef: ecef_from_lla(lat, lon, alt),
-            axes: [[-so, co, 0.0], [-sl * co, -sl * so, cl], [cl * co, cl * so, sl]],
+            axes: [
+                [-so, co, 0.0],
+                [-sl * co, -sl * so, cl],
+                [cl * co, cl * so, sl],
+            ],
             bounds: None,
         };
         p.bounds = max_extent.map(|m| {
@@ -116,8 +120,7 @@ impl Projection {
             e[1] - self.origin_ecef[1],
             e[2] - self.origin_ecef[2],
         ];
-        self.axes
-            .map(|a| a[0] * d[0] + a[1] * d[1] + a[2] * d[2])
+        self.axes.map(|a| a[0] * d[0] + a[1] * d[1] + a[2] * d[2])
     }
 
     /// The geodetic position of topocentric `[east, north, up]`.
@@ -138,7 +141,12 @@ impl Projection {
                 .bounds
                 .is_none_or(|b| lat >= b[0] && lat <= b[2] && lon >= b[1] && lon <= b[3]);
         if !inside {
-            let b = self.bounds.unwrap_or([f64::NEG_INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY]);
+            let b = self.bounds.unwrap_or([
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::INFINITY,
+            ]);
             return Err(OutOfBounds {
                 lat,
                 lon,
@@ -161,7 +169,12 @@ mod tests {
         // §7: centre (40.431, −79.90565), alt 0, 50 km bounds.
         let p = Projection::mia(40.431, -79.90565);
         let b = p.bounds().unwrap();
-        let want = [39.979237550583655, -80.49096920882512, 40.879724126141575, -79.31247116706663];
+        let want = [
+            39.979237550583655,
+            -80.49096920882512,
+            40.879724126141575,
+            -79.31247116706663,
+        ];
         for (g, w) in b.iter().zip(want) {
             assert!((g - w).abs() < 1e-9, "{g} vs {w}");
         }
@@ -183,6 +196,8 @@ mod tests {
     fn round_trip() {
         let p = Projection::new(55.7, 13.19, 30.0, None);
         let (lat, lon, alt) = p.lla_from_topocentric(p.topocentric(55.71, 13.21, 80.0));
-        assert!((lat - 55.71).abs() < 1e-9 && (lon - 13.21).abs() < 1e-9 && (alt - 80.0).abs() < 1e-4);
+        assert!(
+            (lat - 55.71).abs() < 1e-9 && (lon - 13.21).abs() < 1e-9 && (alt - 80.0).abs() < 1e-4
+        );
     }
 }

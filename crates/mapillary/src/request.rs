@@ -254,7 +254,11 @@ pub const COVERAGE_TILESET: &str = "mly1_public";
 /// the header form "works for the Entity API calls"; this crate still sends
 /// the header only (see the module doc). Whether tiles.mapillary.com accepts
 /// it has to be confirmed against the live service by the I/O layer.
-pub fn coverage_tile(endpoints: &Endpoints, token: &Token, tile: Tile) -> Result<Request, RequestError> {
+pub fn coverage_tile(
+    endpoints: &Endpoints,
+    token: &Token,
+    tile: Tile,
+) -> Result<Request, RequestError> {
     Request::new(
         &endpoints.tiles,
         format!(
@@ -308,33 +312,61 @@ mod tests {
             assert!(!s.contains("4142433049200173"), "{s}");
             assert!(!s.contains("72206abe"), "{s}");
         }
-        let r = coverage_tile(&Endpoints::default(), &t, Tile::new(4555, 6176, 14).unwrap()).unwrap();
+        let r = coverage_tile(
+            &Endpoints::default(),
+            &t,
+            Tile::new(4555, 6176, 14).unwrap(),
+        )
+        .unwrap();
         let dbg = format!("{r:?}");
         assert!(!dbg.contains("72206abe"), "{dbg}");
         assert!(!r.url().contains("72206abe"));
         assert!(!r.url().contains("access_token"));
-        assert_eq!(r.header("authorization"), Some(format!("OAuth {TOK}").as_str()));
+        assert_eq!(
+            r.header("authorization"),
+            Some(format!("OAuth {TOK}").as_str())
+        );
     }
 
     #[test]
     fn tile_url_matches_the_spec() {
         // §7: https://tiles.mapillary.com/maps/vtp/mly1_public/2/14/4555/6176 (+ token, here a header).
         let t = Token::new(TOK).unwrap();
-        let r = coverage_tile(&Endpoints::default(), &t, Tile::new(4555, 6176, 14).unwrap()).unwrap();
-        assert_eq!(r.url(), "https://tiles.mapillary.com/maps/vtp/mly1_public/2/14/4555/6176");
+        let r = coverage_tile(
+            &Endpoints::default(),
+            &t,
+            Tile::new(4555, 6176, 14).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(
+            r.url(),
+            "https://tiles.mapillary.com/maps/vtp/mly1_public/2/14/4555/6176"
+        );
         let local = Endpoints {
             graph: "http://127.0.0.1:8080/".into(),
             tiles: "http://127.0.0.1:8080/tiles".into(),
         };
         let r = coverage_tile(&local, &t, Tile::new(1, 2, 3).unwrap()).unwrap();
-        assert_eq!(r.url(), "http://127.0.0.1:8080/tiles/maps/vtp/mly1_public/2/3/1/2");
-        for bad in ["ftp://x", "https://", "http://h/?a=1", "http://h/#f", "graph.mapillary.com"] {
+        assert_eq!(
+            r.url(),
+            "http://127.0.0.1:8080/tiles/maps/vtp/mly1_public/2/3/1/2"
+        );
+        for bad in [
+            "ftp://x",
+            "https://",
+            "http://h/?a=1",
+            "http://h/#f",
+            "graph.mapillary.com",
+        ] {
             let e = Endpoints {
                 tiles: bad.into(),
                 ..Endpoints::default()
             };
             assert!(
-                matches!(coverage_tile(&e, &t, Tile::new(0, 0, 0).unwrap()), Err(RequestError::BaseUrl(_))),
+                matches!(
+                    coverage_tile(&e, &t, Tile::new(0, 0, 0).unwrap()),
+                    Err(RequestError::BaseUrl(_))
+                ),
                 "{bad}"
             );
         }

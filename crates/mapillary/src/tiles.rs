@@ -329,10 +329,9 @@ impl Polygon {
             ),
             "FeatureCollection" => {
                 let mut out = Vec::new();
-                let features = v
-                    .get("features")
-                    .and_then(Json::as_array)
-                    .ok_or_else(|| TileError::Geojson("FeatureCollection without features".into()))?;
+                let features = v.get("features").and_then(Json::as_array).ok_or_else(|| {
+                    TileError::Geojson("FeatureCollection without features".into())
+                })?;
                 for f in features {
                     out.extend(Polygon::from_geojson(f)?);
                 }
@@ -424,7 +423,9 @@ fn polygon_from_json(v: &Json) -> Result<Polygon, TileError> {
     let rings = v.as_array().ok_or_else(|| bad("not an array of rings"))?;
     let mut out = Vec::with_capacity(rings.len());
     for ring in rings {
-        let pts = ring.as_array().ok_or_else(|| bad("a ring is not an array"))?;
+        let pts = ring
+            .as_array()
+            .ok_or_else(|| bad("a ring is not an array"))?;
         let mut r = Vec::with_capacity(pts.len());
         for p in pts {
             let lon = p.get(0).and_then(Json::as_f64);
@@ -590,8 +591,16 @@ mod tests {
         assert_eq!(
             t,
             vec![
-                Tile { x: 4555, y: 6176, z: 14 },
-                Tile { x: 4555, y: 6177, z: 14 }
+                Tile {
+                    x: 4555,
+                    y: 6176,
+                    z: 14
+                },
+                Tile {
+                    x: 4555,
+                    y: 6177,
+                    z: 14
+                }
             ]
         );
         assert_eq!(t[0].key(), "z_14_x4555_y6176");
@@ -607,9 +616,30 @@ mod tests {
         let b = Bbox::parse("-115.1024,39.0709,-114.7045,39.2321").unwrap();
         let t = tiles_in_bbox(&b, 14).unwrap();
         assert_eq!(t.len(), 190);
-        assert_eq!(t.first(), Some(&Tile { x: 2953, y: 6248, z: 14 }));
-        assert_eq!(t[1], Tile { x: 2953, y: 6249, z: 14 });
-        assert_eq!(t.last(), Some(&Tile { x: 2971, y: 6257, z: 14 }));
+        assert_eq!(
+            t.first(),
+            Some(&Tile {
+                x: 2953,
+                y: 6248,
+                z: 14
+            })
+        );
+        assert_eq!(
+            t[1],
+            Tile {
+                x: 2953,
+                y: 6249,
+                z: 14
+            }
+        );
+        assert_eq!(
+            t.last(),
+            Some(&Tile {
+                x: 2971,
+                y: 6257,
+                z: 14
+            })
+        );
     }
 
     #[test]
@@ -617,7 +647,11 @@ mod tests {
         // Values from mercantile 1.2.1 (pip, run independently):
         // tiles(170, -10, -170, 10, 3): antimeridian split, west part first.
         let b = Bbox::new(170.0, -10.0, -170.0, 10.0).unwrap();
-        let got: Vec<(u32, u32)> = tiles_in_bbox(&b, 3).unwrap().iter().map(|t| (t.x, t.y)).collect();
+        let got: Vec<(u32, u32)> = tiles_in_bbox(&b, 3)
+            .unwrap()
+            .iter()
+            .map(|t| (t.x, t.y))
+            .collect();
         assert_eq!(got, vec![(0, 3), (0, 4), (7, 3), (7, 4)]);
         // tiles(-180, -90, 180, 90, 1): clamped to the Mercator square.
         let b = Bbox::new(-180.0, -90.0, 180.0, 90.0).unwrap();
@@ -625,18 +659,35 @@ mod tests {
         // A box whose east edge is exactly a tile edge does not take the
         // next column: tiles(-90, 0, 0, 45, 2) → x 1 only.
         let b = Bbox::new(-90.0, 0.0, 0.0, 45.0).unwrap();
-        let got: Vec<(u32, u32)> = tiles_in_bbox(&b, 2).unwrap().iter().map(|t| (t.x, t.y)).collect();
+        let got: Vec<(u32, u32)> = tiles_in_bbox(&b, 2)
+            .unwrap()
+            .iter()
+            .map(|t| (t.x, t.y))
+            .collect();
         assert_eq!(got, vec![(1, 1)]);
         // tile(-180, 0, 2) = (0, 2); tile(180, 0, 2) = (3, 2); tile(200, 0, 2) = (3, 2).
-        assert_eq!(Tile::containing(-180.0, 0.0, 2).unwrap(), Tile { x: 0, y: 2, z: 2 });
-        assert_eq!(Tile::containing(180.0, 0.0, 2).unwrap(), Tile { x: 3, y: 2, z: 2 });
-        assert_eq!(Tile::containing(200.0, 0.0, 2).unwrap(), Tile { x: 3, y: 2, z: 2 });
+        assert_eq!(
+            Tile::containing(-180.0, 0.0, 2).unwrap(),
+            Tile { x: 0, y: 2, z: 2 }
+        );
+        assert_eq!(
+            Tile::containing(180.0, 0.0, 2).unwrap(),
+            Tile { x: 3, y: 2, z: 2 }
+        );
+        assert_eq!(
+            Tile::containing(200.0, 0.0, 2).unwrap(),
+            Tile { x: 3, y: 2, z: 2 }
+        );
         // tile(-79.90502, 40.43001, 14) = (4555, 6177): 23 m south of the
         // 6176/6177 edge (the spec's §5 example files it under y6176, which
         // only a tile buffer explains).
         assert_eq!(
             Tile::containing(-79.90502, 40.43001, 14).unwrap(),
-            Tile { x: 4555, y: 6177, z: 14 }
+            Tile {
+                x: 4555,
+                y: 6177,
+                z: 14
+            }
         );
     }
 
@@ -644,7 +695,12 @@ mod tests {
     fn bounds_match_mercantile() {
         // mercantile.bounds(4555, 6176, 14)
         let b = Tile::new(4555, 6176, 14).unwrap().bounds();
-        let want = [-79.91455078125, 40.4302236345086, -79.892578125, 40.4469470596005];
+        let want = [
+            -79.91455078125,
+            40.4302236345086,
+            -79.892578125,
+            40.4469470596005,
+        ];
         for (g, w) in [b.west, b.south, b.east, b.north].iter().zip(want) {
             assert!((g - w).abs() < 1e-12, "{g} vs {w}");
         }
@@ -665,7 +721,11 @@ mod tests {
         assert_eq!(Tile::new(0, 0, 29), Err(TileError::InvalidZoom(29)));
         assert_eq!(
             Tile::new(16384, 0, 14),
-            Err(TileError::InvalidTile { z: 14, x: 16384, y: 0 })
+            Err(TileError::InvalidTile {
+                z: 14,
+                x: 16384,
+                y: 0
+            })
         );
         assert!(Bbox::parse("1,2,3").is_err());
         assert!(Bbox::parse("1,x,3,4").is_err());
@@ -678,7 +738,11 @@ mod tests {
         let degenerate = Polygon::new(vec![vec![[0.0, 0.0], [1.0, 1.0], [0.0, 0.0]]]);
         assert!(matches!(
             tiles_in_polygons(&[degenerate], 14),
-            Err(TileError::InvalidPolygon { polygon: 0, ring: 0, .. })
+            Err(TileError::InvalidPolygon {
+                polygon: 0,
+                ring: 0,
+                ..
+            })
         ));
     }
 

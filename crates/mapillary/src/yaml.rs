@@ -199,7 +199,9 @@ fn split_key(t: &str, no: usize) -> Result<Option<(String, String)>, YamlError> 
         if t.starts_with('[') {
             return Ok(None);
         }
-        let idx = t.find(": ").or_else(|| t.ends_with(':').then(|| t.len() - 1));
+        let idx = t
+            .find(": ")
+            .or_else(|| t.ends_with(':').then(|| t.len() - 1));
         let Some(i) = idx else { return Ok(None) };
         (t[..i].trim_end().to_owned(), &t[i..])
     };
@@ -321,7 +323,10 @@ fn scalar(t: &str, no: usize) -> Result<Yaml, YamlError> {
     }
     if let Some(c) = t.chars().next() {
         if "&*!|>{%@`".contains(c) {
-            return err(no, format!("{t:?}: anchors, tags, block scalars and flow mappings are not supported"));
+            return err(
+                no,
+                format!("{t:?}: anchors, tags, block scalars and flow mappings are not supported"),
+            );
         }
     }
     Ok(resolve_plain(t))
@@ -331,18 +336,25 @@ fn scalar(t: &str, no: usize) -> Result<Yaml, YamlError> {
 fn resolve_plain(t: &str) -> Yaml {
     match t {
         "~" | "null" | "Null" | "NULL" => return Yaml::Null,
-        "true" | "True" | "TRUE" | "yes" | "Yes" | "YES" | "on" | "On" | "ON" => return Yaml::Bool(true),
+        "true" | "True" | "TRUE" | "yes" | "Yes" | "YES" | "on" | "On" | "ON" => {
+            return Yaml::Bool(true)
+        }
         "false" | "False" | "FALSE" | "no" | "No" | "NO" | "off" | "Off" | "OFF" => {
             return Yaml::Bool(false)
         }
-        ".inf" | ".Inf" | ".INF" | "+.inf" | "+.Inf" | "+.INF" => return Yaml::Float(f64::INFINITY),
+        ".inf" | ".Inf" | ".INF" | "+.inf" | "+.Inf" | "+.INF" => {
+            return Yaml::Float(f64::INFINITY)
+        }
         "-.inf" | "-.Inf" | "-.INF" => return Yaml::Float(f64::NEG_INFINITY),
         ".nan" | ".NaN" | ".NAN" => return Yaml::Float(f64::NAN),
         _ => {}
     }
     let digits = t.strip_prefix(['-', '+']).unwrap_or(t);
     let clean: String = t.chars().filter(|&c| c != '_').collect();
-    if !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit() || b == b'_') && digits.as_bytes()[0] != b'_' {
+    if !digits.is_empty()
+        && digits.bytes().all(|b| b.is_ascii_digit() || b == b'_')
+        && digits.as_bytes()[0] != b'_'
+    {
         if let Ok(i) = clean.parse() {
             return Yaml::Int(i);
         }
@@ -375,9 +387,14 @@ mod tests {
         assert_eq!(top.get("name"), Some(&Yaml::Str("x".into())));
         assert_eq!(
             top.get("list"),
-            Some(&Yaml::Seq(vec![Yaml::Str("a".into()), Yaml::Str("b'c".into())]))
+            Some(&Yaml::Seq(vec![
+                Yaml::Str("a".into()),
+                Yaml::Str("b'c".into())
+            ]))
         );
-        let Some(Yaml::Seq(items)) = top.get("items") else { panic!() };
+        let Some(Yaml::Seq(items)) = top.get("items") else {
+            panic!()
+        };
         assert_eq!(
             items[0],
             Yaml::Map(vec![(
@@ -386,7 +403,11 @@ mod tests {
                     ("k".into(), Yaml::Int(1)),
                     (
                         "m".into(),
-                        Yaml::Seq(vec![Yaml::Int(1), Yaml::Str("two".into()), Yaml::Float(3.5)])
+                        Yaml::Seq(vec![
+                            Yaml::Int(1),
+                            Yaml::Str("two".into()),
+                            Yaml::Float(3.5)
+                        ])
                     )
                 ])
             )])
@@ -394,7 +415,10 @@ mod tests {
         assert_eq!(items[1], Yaml::Map(vec![("g".into(), Yaml::Null)]));
         assert_eq!(
             items[2],
-            Yaml::Map(vec![("h".into(), Yaml::Bool(true)), ("i".into(), Yaml::Bool(false))])
+            Yaml::Map(vec![
+                ("h".into(), Yaml::Bool(true)),
+                ("i".into(), Yaml::Bool(false))
+            ])
         );
         assert_eq!(
             top.get("seq_same_indent"),
@@ -409,10 +433,16 @@ mod tests {
         assert_eq!(resolve_plain("2017"), Yaml::Int(2017));
         assert_eq!(resolve_plain("1_000"), Yaml::Int(1000));
         assert_eq!(resolve_plain("sm-g930v"), Yaml::Str("sm-g930v".into()));
-        assert_eq!(resolve_plain("goprofusionfs1.04.01.80.00"), Yaml::Str("goprofusionfs1.04.01.80.00".into()));
+        assert_eq!(
+            resolve_plain("goprofusionfs1.04.01.80.00"),
+            Yaml::Str("goprofusionfs1.04.01.80.00".into())
+        );
         assert_eq!(resolve_plain("~"), Yaml::Null);
         assert_eq!(scalar("\"a#b\"", 1).unwrap(), Yaml::Str("a#b".into()));
-        assert_eq!(parse("a: \"x # y\" # z").unwrap().get("a"), Some(&Yaml::Str("x # y".into())));
+        assert_eq!(
+            parse("a: \"x # y\" # z").unwrap().get("a"),
+            Some(&Yaml::Str("x # y".into()))
+        );
     }
 
     #[test]

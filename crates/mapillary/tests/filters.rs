@@ -6,16 +6,34 @@
 //! values listed in the spec (§2.3). Expected yields were computed
 //! independently with numpy from the same JSON files.
 
+#![allow(clippy::needless_range_loop)]
+
 use std::path::PathBuf;
 
 use mapit_mapillary::filters::{Column, FilterFn, Pipeline, Scalar, StageYield};
 use mapit_mapillary::graph::{parse_image, parse_image_ids, ImageEntity};
 
 const MODELS: [&str; 20] = [
-    "hdr-as200v", "hdr-as300", "fdr-x3000", "fdr-x1000v", "gopromax",
-    "goprofusionfs1.04.01.80.00", "goprofusion", "goprofusionfs1.04.01.70.00", "iphone11",
-    "iphone11pro", "iphone11promax", "iphone12", "iphone12pro", "iphone12promax", "iphone13",
-    "iphone13pro", "iphone13promax", "sm-g930v", "sm-g970u", "lm-v405",
+    "hdr-as200v",
+    "hdr-as300",
+    "fdr-x3000",
+    "fdr-x1000v",
+    "gopromax",
+    "goprofusionfs1.04.01.80.00",
+    "goprofusion",
+    "goprofusionfs1.04.01.70.00",
+    "iphone11",
+    "iphone11pro",
+    "iphone11promax",
+    "iphone12",
+    "iphone12pro",
+    "iphone12promax",
+    "iphone13",
+    "iphone13pro",
+    "iphone13promax",
+    "sm-g930v",
+    "sm-g970u",
+    "lm-v405",
 ];
 
 fn mia_yaml(with_models: bool) -> String {
@@ -33,15 +51,31 @@ fn mia_yaml(with_models: bool) -> String {
 }
 
 fn entities() -> Vec<ImageEntity> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures/mapillary/graph");
-    let ids = parse_image_ids(200, &std::fs::read(dir.join("image_ids/7nfcwfvjdtphz7yj6zat6a.json")).unwrap()).unwrap();
+    let dir =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures/mapillary/graph");
+    let ids = parse_image_ids(
+        200,
+        &std::fs::read(dir.join("image_ids/7nfcwfvjdtphz7yj6zat6a.json")).unwrap(),
+    )
+    .unwrap();
     ids.iter()
-        .map(|id| parse_image(200, &std::fs::read(dir.join(format!("{id}.json"))).unwrap(), Some(id)).unwrap())
+        .map(|id| {
+            parse_image(
+                200,
+                &std::fs::read(dir.join(format!("{id}.json"))).unwrap(),
+                Some(id),
+            )
+            .unwrap()
+        })
         .collect()
 }
 
 fn stage(filter: &str, input: usize, kept: usize) -> StageYield {
-    StageYield { filter: filter.into(), input, kept }
+    StageYield {
+        filter: filter.into(),
+        input,
+        kept,
+    }
 }
 
 #[test]
@@ -65,18 +99,46 @@ fn mia_yaml_parses_to_the_spec_pipeline() {
     assert_eq!(
         p.filters[0].function,
         FilterFn::ValueMissing {
-            keys: vec![Column::Thumb2048Url, Column::ComputedGeometryCoordinates, Column::SfmClusterId]
+            keys: vec![
+                Column::Thumb2048Url,
+                Column::ComputedGeometryCoordinates,
+                Column::SfmClusterId
+            ]
         }
     );
-    assert_eq!(p.filters[1].function, FilterFn::Date { from_year: Some(2017), to_year: None });
-    let FilterFn::ValueInList { key, list, exclude } = &p.filters[2].function else { panic!() };
+    assert_eq!(
+        p.filters[1].function,
+        FilterFn::Date {
+            from_year: Some(2017),
+            to_year: None
+        }
+    );
+    let FilterFn::ValueInList { key, list, exclude } = &p.filters[2].function else {
+        panic!()
+    };
     assert_eq!((*key, *exclude, list.len()), (Column::Model, false, 20));
     assert_eq!(list[5], Scalar::Str("goprofusionfs1.04.01.80.00".into()));
-    assert_eq!(p.filters[4].function, FilterFn::AngleDiscrepancy { thresh: 20.0, less_than: true });
-    assert_eq!(p.filters[5].function, FilterFn::LocationDiscrepancy { thresh: 3.0, less_than: true });
+    assert_eq!(
+        p.filters[4].function,
+        FilterFn::AngleDiscrepancy {
+            thresh: 20.0,
+            less_than: true
+        }
+    );
+    assert_eq!(
+        p.filters[5].function,
+        FilterFn::LocationDiscrepancy {
+            thresh: 3.0,
+            less_than: true
+        }
+    );
     assert_eq!(
         p.filters[6].function,
-        FilterFn::ValueRange { key: Column::ExifOrientation, from: Some(1.0), to: Some(1.0) }
+        FilterFn::ValueRange {
+            key: Column::ExifOrientation,
+            from: Some(1.0),
+            to: Some(1.0)
+        }
     );
     let rural = Pipeline::from_yaml(&mia_yaml(false)).unwrap();
     assert_eq!(rural.filters.len(), 6);
@@ -119,11 +181,25 @@ fn rural_pipeline_yields_per_stage() {
         ]
     );
     let ids: Vec<&str> = kept.iter().map(|e| e.id.as_str()).collect();
-    assert_eq!(ids, ["311799370533334", "4235112816526838", "464249047982277", "311681117131457"]);
+    assert_eq!(
+        ids,
+        [
+            "311799370533334",
+            "4235112816526838",
+            "464249047982277",
+            "311681117131457"
+        ]
+    );
     assert_eq!((report.input, report.kept), (8, 4));
     let text = report.to_string();
-    assert!(text.contains("angle_discrip_filter keeps 4/8 (50.0%) of the images"), "{text}");
-    assert!(text.ends_with("Filter Pipeline mia kept 4/8 (50.0%)"), "{text}");
+    assert!(
+        text.contains("angle_discrip_filter keeps 4/8 (50.0%) of the images"),
+        "{text}"
+    );
+    assert!(
+        text.ends_with("Filter Pipeline mia kept 4/8 (50.0%)"),
+        "{text}"
+    );
 
     // Non-sequential: every stage sees all 8, masks ANDed.
     let mut p2 = p.clone();
@@ -145,7 +221,10 @@ fn camera_models_match_after_normalisation() {
     e[2].model = Some("Pixel 5".into());
     let p = Pipeline::from_yaml(&mia_yaml(true)).unwrap();
     let (_, report) = p.apply(&e);
-    assert_eq!(report.stages[2], stage("value_in_list_filter:camera_model_filter", 8, 2));
+    assert_eq!(
+        report.stages[2],
+        stage("value_in_list_filter:camera_model_filter", 8, 2)
+    );
 }
 
 #[test]
@@ -158,7 +237,10 @@ fn missing_values_and_exclude() {
     e[4].exif_orientation = Some(6);
     let p = Pipeline::from_yaml(&mia_yaml(false)).unwrap();
     let (_, report) = p.apply(&e);
-    assert_eq!(report.stages[0], stage("value_missing_filter:required_fields_filter", 8, 5));
+    assert_eq!(
+        report.stages[0],
+        stage("value_missing_filter:required_fields_filter", 8, 5)
+    );
     // Excluding a list keeps records without the value (pandas ~isin on NaN).
     let ex = Pipeline::from_yaml(
         "filter_pipeline:\n  name: x\n  filters:\n    - value_in_list_filter:\n        key: model\n        lst: [pixel5]\n        exclude: true\n",
@@ -175,7 +257,10 @@ fn processing_fields_filter_protects_stage_5() {
     e[0].computed_rotation = None;
     e[1].computed_altitude = Some(f64::NAN);
     e[2].camera_parameters = Some(vec![0.85]);
-    let p = Pipeline::from_yaml("filter_pipeline:\n  name: p\n  filters:\n    - processing_fields_filter:\n").unwrap();
+    let p = Pipeline::from_yaml(
+        "filter_pipeline:\n  name: p\n  filters:\n    - processing_fields_filter:\n",
+    )
+    .unwrap();
     let (kept, _) = p.apply(&e);
     assert_eq!(kept, [3, 4, 5, 6, 7]);
 }
@@ -186,7 +271,10 @@ fn date_filter_is_utc_and_inclusive() {
     e[0].captured_at = Some(1_483_228_800_000); // 2017-01-01T00:00:00Z exactly
     e[1].captured_at = Some(1_483_228_799_999);
     e[2].captured_at = None;
-    let p = Pipeline::from_yaml("filter_pipeline:\n  name: d\n  filters:\n    - date_filter:\n        from_year: 2017\n").unwrap();
+    let p = Pipeline::from_yaml(
+        "filter_pipeline:\n  name: d\n  filters:\n    - date_filter:\n        from_year: 2017\n",
+    )
+    .unwrap();
     let (kept, _) = p.apply(&e);
     assert!(kept.contains(&0) && !kept.contains(&1) && !kept.contains(&2));
     assert_eq!(kept.len(), 6);
@@ -196,12 +284,30 @@ fn date_filter_is_utc_and_inclusive() {
 fn bad_pipelines_are_rejected_at_load() {
     let wrap = |f: &str| format!("filter_pipeline:\n  name: x\n  filters:\n{f}");
     for (yaml, needle) in [
-        (wrap("    - value_missing_filter:\n        keys: [thumb_2048]\n"), "unknown column \"thumb_2048\""),
-        (wrap("    - sequence_sparsity_filter:\n        dist_thresh: 4\n"), "stub"),
-        (wrap("    - angle_discrip_filter:\n        thres: 20\n"), "missing `thresh`"),
-        (wrap("    - angle_discrip_filter:\n        thresh: 20\n        less: 1\n"), "unexpected argument `less`"),
-        (wrap("    - value_range_filter:\n        key: exif_orientation\n"), "from_v"),
-        (wrap("    - date_filter:\n        from_year: \"2017\"\n"), "expected a number"),
+        (
+            wrap("    - value_missing_filter:\n        keys: [thumb_2048]\n"),
+            "unknown column \"thumb_2048\"",
+        ),
+        (
+            wrap("    - sequence_sparsity_filter:\n        dist_thresh: 4\n"),
+            "stub",
+        ),
+        (
+            wrap("    - angle_discrip_filter:\n        thres: 20\n"),
+            "missing `thresh`",
+        ),
+        (
+            wrap("    - angle_discrip_filter:\n        thresh: 20\n        less: 1\n"),
+            "unexpected argument `less`",
+        ),
+        (
+            wrap("    - value_range_filter:\n        key: exif_orientation\n"),
+            "from_v",
+        ),
+        (
+            wrap("    - date_filter:\n        from_year: \"2017\"\n"),
+            "expected a number",
+        ),
         (wrap("    - no_such_filter:\n"), "unknown filter function"),
         ("filters: []\n".to_string(), "filter_pipeline"),
     ] {

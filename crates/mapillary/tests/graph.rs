@@ -1,5 +1,7 @@
 //! Graph API parsing on the recorded responses in fixtures/mapillary.
 
+#![allow(clippy::needless_range_loop)]
+
 use std::path::PathBuf;
 
 use mapit_mapillary::graph::{
@@ -53,8 +55,15 @@ fn every_recorded_image_entity_parses() {
         assert_eq!(e.exif_orientation, Some(1));
         assert_eq!(e.thumb_2048_url.as_deref(), Some("thumb_2048_filler_url"));
         assert!(e.geometry.as_ref().and_then(|g| g.lon_lat()).is_some());
-        assert!(e.computed_geometry.as_ref().and_then(|g| g.lon_lat()).is_some());
-        assert!(e.make.is_none() && e.model.is_none(), "recordings lack make/model");
+        assert!(e
+            .computed_geometry
+            .as_ref()
+            .and_then(|g| g.lon_lat())
+            .is_some());
+        assert!(
+            e.make.is_none() && e.model.is_none(),
+            "recordings lack make/model"
+        );
         // Not modelled fields survive in `extra`.
         assert!(e.extra.contains_key("detections"), "{id}");
     }
@@ -81,24 +90,41 @@ fn one_entity_in_detail() {
         e.computed_rotation.as_deref(),
         Some(&[1.3642214091955, -0.0019509766093401, 0.035317244081076][..])
     );
-    assert_eq!(e.geometry.unwrap().lon_lat(), Some((-108.57081597222, 39.068354972222)));
+    assert_eq!(
+        e.geometry.unwrap().lon_lat(),
+        Some((-108.57081597222, 39.068354972222))
+    );
     assert_eq!(e.merge_cc, Some(4.546427159383e18));
     assert_eq!(e.mesh.unwrap().id, "903987176835273");
     assert_eq!(e.quality_score, Some(0.7561310782241));
     let c = e.sfm_cluster.unwrap();
-    assert_eq!((c.id.as_str(), c.url.as_deref()), ("306951457725231", Some("sfm_cluster_filler_url")));
-    assert_eq!(e.thumb_original_url.as_deref(), Some("thumb_original_filler_url"));
+    assert_eq!(
+        (c.id.as_str(), c.url.as_deref()),
+        ("306951457725231", Some("sfm_cluster_filler_url"))
+    );
+    assert_eq!(
+        e.thumb_original_url.as_deref(),
+        Some("thumb_original_filler_url")
+    );
 }
 
 #[test]
 fn wrong_entity_is_detected() {
     // 104214208486350.json is a user entity whose body says id …349.
-    let e = parse_image(200, &read("graph/104214208486350.json"), Some("104214208486350")).unwrap_err();
+    let e = parse_image(
+        200,
+        &read("graph/104214208486350.json"),
+        Some("104214208486350"),
+    )
+    .unwrap_err();
     assert_eq!(e.kind, ErrorKind::Malformed);
     assert!(e.message.contains("104214208486349"), "{}", e.message);
     // Without an expected id it parses (all image fields are optional).
     let u = parse_image(200, &read("graph/104214208486349.json"), None).unwrap();
-    assert_eq!(u.extra.get("username").and_then(|v| v.as_str()), Some("vorpalblade"));
+    assert_eq!(
+        u.extra.get("username").and_then(|v| v.as_str()),
+        Some("vorpalblade")
+    );
 }
 
 #[test]
@@ -122,7 +148,10 @@ fn collections() {
 fn recorded_errors_are_classified() {
     // The rate-limit body (code 4, is_transient) is retryable whatever the status.
     for status in [400, 429, 500] {
-        let e = classify_error(status, &read("errors/application_request_limit_reached.json"));
+        let e = classify_error(
+            status,
+            &read("errors/application_request_limit_reached.json"),
+        );
         assert_eq!(e.kind, ErrorKind::RateLimited);
         assert_eq!(e.class(), ErrorClass::Retryable);
         assert_eq!(e.code, Some(4));

@@ -5,6 +5,8 @@
 //! (`vt_bytes_to_geojson`), pip-installed into a throwaway venv and run on
 //! the same bytes; nothing here was computed by this crate.
 
+#![allow(clippy::needless_range_loop)]
+
 use std::path::PathBuf;
 
 use mapit_mapillary::mvt::{
@@ -53,8 +55,14 @@ fn python_encoded_tile_decodes_like_mapbox_vector_tile() {
     let img = t.layer(IMAGE_LAYER).unwrap();
     assert_eq!(img.features[0].id, Some(7));
     assert_eq!(img.features[1].id, Some(8));
-    assert_eq!(img.features[0].geometry, Geometry::Points(vec![[1406, 2536]]));
-    assert_eq!(img.features[1].geometry, Geometry::Points(vec![[10, 20], [-5, 4100]]));
+    assert_eq!(
+        img.features[0].geometry,
+        Geometry::Points(vec![[1406, 2536]])
+    );
+    assert_eq!(
+        img.features[1].geometry,
+        Geometry::Points(vec![[10, 20], [-5, 4100]])
+    );
     let props: Vec<(&str, &PropValue)> = img.properties(&img.features[0]).collect();
     assert_eq!(
         props,
@@ -63,7 +71,10 @@ fn python_encoded_tile_decodes_like_mapbox_vector_tile() {
             ("captured_at", &PropValue::Int(1625000000000)),
             ("compass_angle", &PropValue::Int(87)),
             ("is_pano", &PropValue::Bool(false)),
-            ("sequence_id", &PropValue::String("AbCdEfGhIjKlMnOpQrStUv".into())),
+            (
+                "sequence_id",
+                &PropValue::String("AbCdEfGhIjKlMnOpQrStUv".into())
+            ),
             ("organization_id", &PropValue::Int(5)),
             ("neg", &PropValue::Int(-7)),
             ("ratio", &PropValue::Double(0.82)),
@@ -91,10 +102,22 @@ fn python_encoded_tile_decodes_like_mapbox_vector_tile() {
 
     // vt2geojson.vt_bytes_to_geojson(b, 4555, 6176, 14)
     let tile = Tile::new(4555, 6176, 14).unwrap();
-    assert!(close(img.to_lonlat(tile, [1406, 2536]), [-79.90700840950012, 40.43659339819999]));
-    assert!(close(img.to_lonlat(tile, [-5, 4100]), [-79.91457760334015, 40.43020730100565]));
-    assert!(close(seq.to_lonlat(tile, [10, 10]), [-79.9144971370697, 40.446906235991634]));
-    assert!(close(area.to_lonlat(tile, [10, 10]), [-79.91412162780762, 40.44662047003544]));
+    assert!(close(
+        img.to_lonlat(tile, [1406, 2536]),
+        [-79.90700840950012, 40.43659339819999]
+    ));
+    assert!(close(
+        img.to_lonlat(tile, [-5, 4100]),
+        [-79.91457760334015, 40.43020730100565]
+    ));
+    assert!(close(
+        seq.to_lonlat(tile, [10, 10]),
+        [-79.9144971370697, 40.446906235991634]
+    ));
+    assert!(close(
+        area.to_lonlat(tile, [10, 10]),
+        [-79.91412162780762, 40.44662047003544]
+    ));
 
     let pts = ImagePoints::from_layer(img, tile);
     assert!(pts.rejected.is_empty(), "{:?}", pts.rejected);
@@ -107,9 +130,15 @@ fn python_encoded_tile_decodes_like_mapbox_vector_tile() {
     assert_eq!(p.organization_id.as_deref(), Some("5"));
     assert_eq!(
         p.extra,
-        vec![("neg".to_string(), PropValue::Int(-7)), ("ratio".to_string(), PropValue::Double(0.82))]
+        vec![
+            ("neg".to_string(), PropValue::Int(-7)),
+            ("ratio".to_string(), PropValue::Double(0.82))
+        ]
     );
-    assert!(close([p.lon, p.lat], [-79.90700840950012, 40.43659339819999]));
+    assert!(close(
+        [p.lon, p.lat],
+        [-79.90700840950012, 40.43659339819999]
+    ));
     assert_eq!(pts.points[1].id, "42");
     assert_eq!(pts.points[1].is_pano, Some(true));
     let doubled = [pts.points.clone(), pts.points.clone()].concat();
@@ -134,18 +163,58 @@ struct Expect {
 /// parts, vertices and coordinate sums; image points, coordinate sums,
 /// features carrying `organization_id`; first and last image lon/lat.
 const EXPECT: [Expect; 4] = [
-    Expect { x: 3251, y: 6257, seq_features: 331, seq_parts: 1034, seq_vertices: 28825,
-        seq_sum: [51844952, 64276266], images: 31261, image_sum: [56764914, 68794703], with_org: 8750,
-        first: [-108.55935215950012, 39.068346686334564], last: [-108.55710983276367, 39.07041661415013] },
-    Expect { x: 3251, y: 6258, seq_features: 96, seq_parts: 130, seq_vertices: 7991,
-        seq_sum: [11387078, 16233633], images: 7890, image_sum: [11272177, 16042505], with_org: 4539,
-        first: [-108.54545295238495, 39.05083941674479], last: [-108.56026411056519, 39.045940102979245] },
-    Expect { x: 3252, y: 6257, seq_features: 89, seq_parts: 243, seq_vertices: 7957,
-        seq_sum: [15077880, 14483574], images: 8695, image_sum: [16568589, 15284523], with_org: 1487,
-        first: [-108.53743851184845, 39.074772843373665], last: [-108.54244887828827, 39.06710136852317] },
-    Expect { x: 3252, y: 6258, seq_features: 70, seq_parts: 90, seq_vertices: 4922,
-        seq_sum: [9250804, 11695949], images: 4888, image_sum: [9171714, 11628474], with_org: 4418,
-        first: [-108.53372633457184, 39.05859180303375], last: [-108.54226112365723, 39.05565924328221] },
+    Expect {
+        x: 3251,
+        y: 6257,
+        seq_features: 331,
+        seq_parts: 1034,
+        seq_vertices: 28825,
+        seq_sum: [51844952, 64276266],
+        images: 31261,
+        image_sum: [56764914, 68794703],
+        with_org: 8750,
+        first: [-108.55935215950012, 39.068346686334564],
+        last: [-108.55710983276367, 39.07041661415013],
+    },
+    Expect {
+        x: 3251,
+        y: 6258,
+        seq_features: 96,
+        seq_parts: 130,
+        seq_vertices: 7991,
+        seq_sum: [11387078, 16233633],
+        images: 7890,
+        image_sum: [11272177, 16042505],
+        with_org: 4539,
+        first: [-108.54545295238495, 39.05083941674479],
+        last: [-108.56026411056519, 39.045940102979245],
+    },
+    Expect {
+        x: 3252,
+        y: 6257,
+        seq_features: 89,
+        seq_parts: 243,
+        seq_vertices: 7957,
+        seq_sum: [15077880, 14483574],
+        images: 8695,
+        image_sum: [16568589, 15284523],
+        with_org: 1487,
+        first: [-108.53743851184845, 39.074772843373665],
+        last: [-108.54244887828827, 39.06710136852317],
+    },
+    Expect {
+        x: 3252,
+        y: 6258,
+        seq_features: 70,
+        seq_parts: 90,
+        seq_vertices: 4922,
+        seq_sum: [9250804, 11695949],
+        images: 4888,
+        image_sum: [9171714, 11628474],
+        with_org: 4418,
+        first: [-108.53372633457184, 39.05859180303375],
+        last: [-108.54226112365723, 39.05565924328221],
+    },
 ];
 
 #[test]
@@ -164,7 +233,9 @@ fn real_coverage_tiles() {
         let mut verts = 0;
         let mut sum = [0i64; 2];
         for f in &seq.features {
-            let Geometry::Lines(lines) = &f.geometry else { panic!("{what}: not a line") };
+            let Geometry::Lines(lines) = &f.geometry else {
+                panic!("{what}: not a line")
+            };
             parts += lines.len();
             for p in f.geometry.vertices() {
                 verts += 1;
@@ -173,9 +244,16 @@ fn real_coverage_tiles() {
             }
             // The recorders kept sequence ids only.
             assert!(matches!(seq.property(f, "id"), Some(PropValue::String(s)) if !s.is_empty()));
-            assert_eq!(seq.property(f, "captured_at"), Some(&PropValue::String(String::new())));
+            assert_eq!(
+                seq.property(f, "captured_at"),
+                Some(&PropValue::String(String::new()))
+            );
         }
-        assert_eq!((parts, verts, sum), (e.seq_parts, e.seq_vertices, e.seq_sum), "{what}");
+        assert_eq!(
+            (parts, verts, sum),
+            (e.seq_parts, e.seq_vertices, e.seq_sum),
+            "{what}"
+        );
 
         let img = t.layer(IMAGE_LAYER).unwrap();
         assert_eq!((img.version, img.extent), (2, 4096), "{what}");
@@ -186,15 +264,25 @@ fn real_coverage_tiles() {
         // Largest distance between two adjacent grid positions, metres.
         let (dlon, dlat) = ((b.east - b.west) / 4096.0, (b.north - b.south) / 4096.0);
         for f in &img.features {
-            let Geometry::Points(p) = &f.geometry else { panic!("{what}: not a point") };
+            let Geometry::Points(p) = &f.geometry else {
+                panic!("{what}: not a point")
+            };
             assert_eq!(p.len(), 1);
             sum[0] += i64::from(p[0][0]);
             sum[1] += i64::from(p[0][1]);
             with_org += usize::from(img.property(f, "organization_id").is_some());
             let [lon, lat] = img.to_lonlat(tile, p[0]);
-            assert!(lon >= b.west - 1e-9 && lon <= b.east + 1e-9, "{what}: lon {lon}");
-            assert!(lat >= b.south - 1e-9 && lat <= b.north + 1e-9, "{what}: lat {lat}");
-            assert!(matches!(img.property(f, "sequence_id"), Some(PropValue::String(s)) if !s.is_empty()));
+            assert!(
+                lon >= b.west - 1e-9 && lon <= b.east + 1e-9,
+                "{what}: lon {lon}"
+            );
+            assert!(
+                lat >= b.south - 1e-9 && lat <= b.north + 1e-9,
+                "{what}: lat {lat}"
+            );
+            assert!(
+                matches!(img.property(f, "sequence_id"), Some(PropValue::String(s)) if !s.is_empty())
+            );
         }
         assert_eq!((sum, with_org), (e.image_sum, e.with_org), "{what}");
         let first = img.features.first().unwrap();
@@ -216,6 +304,13 @@ fn real_coverage_tiles() {
         let pts = ImagePoints::from_layer(img, tile);
         assert!(pts.points.is_empty());
         assert_eq!(pts.rejected.len(), e.images);
-        assert!(matches!(&pts.rejected[0], MvtError::ImageProperty { feature: 0, key: "id", .. }));
+        assert!(matches!(
+            &pts.rejected[0],
+            MvtError::ImageProperty {
+                feature: 0,
+                key: "id",
+                ..
+            }
+        ));
     }
 }

@@ -1,0 +1,216 @@
+//! A local stand-in for the services mapit talks to, answering from the
+//! recorded fixtures in the real formats.
+//!
+//! Tests and the offline demo cannot reach Nominatim, Mapillary or
+//! Overpass, so [`StandIn::start`] runs a small HTTP/1.1 server on
+//! 127.0.0.1 that answers:
+//!
+//! | path | as | from |
+//! |---|---|---|
+//! | `/nominatim/search?city=…` | Nominatim search (JSON) | one place, "Grand Junction", covering the recorded tiles and sequence |
+//! | `/tiles/maps/vtp/mly1_public/2/{z}/{x}/{y}` | Mapillary coverage tiles (MVT) | `mapillary/tiles/` |
+//! | `/graph/{id}?fields=…`, `/graph/images?…`, `/graph/image_ids?sequence_id=…` | Graph API v4 | `mapillary/graph/` |
+//! | `/cdn/{id}.jpg` | image bytes behind the Graph API's `thumb_*_url`s | `images/lund/*.jpg` |
+//! | `/overpass/map?bbox=…`, `/overpass/interpreter` | Overpass (OSM XML) | an OSM fixture, moved (see below) |
+//!
+//! **Pairings made for plumbing tests, not real data.** The recorded
+//! Mapillary entities (Grand Junction, Colorado) have no pixels and no OSM
+//! around them. The stand-in therefore serves each image id's
+//! `thumb_*_url` as one of the real Lund street photos, and serves an OSM
+//! fixture (Neukölln by default) *translated* so that its centre lies on
+//! the recorded sequence. Pixels, poses and maps are each real, but they do
+//! not belong together.
+//!
+//! Mapillary requests need `Authorization: OAuth MLY…`; anything else gets
+//! the recorded invalid-token error. Faults can be queued per service from
+//! the API ([`StandIn::inject`]) or over HTTP (`POST
+//! /_control/fault?service=graph&kind=429&times=2`, see [`Fault`]), which is
+//! how an out-of-process run (`mapit fixtures serve`) is driven.
+#![warn(missing_docs)]
+
+mod http;
+mod osm_xml;
+mod routes;
+
+use std::collections::HashMap;
+use std::io;
+use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+pub use routes::Service;
+
+/// A fault to answer a request with instead of the real answer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fault {
+    /// HTTP 429 with Mapillary's recorded transient error body
+    /// (`"is_transient": true`, code 4).
+    RateLimited,
+    /// HTTP 500 with a plain-text body.
+    ServerError,
+    /// The right status and `Content-Length`, then only half the body and a
+    /// closed connection.
+    Truncated,
+    /// The right answer after a delay (milliseconds).
+    Slow(u64),
+}
+
+impl Fault {
+    /// Parses `429`, `500`, `truncate`, `slow:<ms>`.
+    pub fn parse(s: &str) -> Option<Fault> {
+        match s {
+            "429" => Some(Fault::RateLimited),
+            "500" => Some(Fault::ServerError),
+            "truncate" => Some(Fault::Truncated),
+            _ => s
+                .strip_prefix("slow:")
+                .and_then(|ms| ms.parse().ok())
+                .map(Fault::Slow),
+        }
+    }
+}
+
+/// How to start a stand-in.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// The shared fixtures folder.
+    pub fixtures: PathBuf,
+    /// Port on 127.0.0.1; 0 picks a free one.
+    pub port: u16,
+    /// The OSM fixture Overpass answers from, relative to `fixtures`.
+    pub osm: String,
+}
+
+impl Options {
+    /// Defaults for a fixtures folder: any free port, Neukölln as the map.
+    pub fn new(fixtures: impl Into<PathBuf>) -> Options {
+        Options {
+            fixtures: fixtures.into(),
+            port: 0,
+            osm: "osm/overpass-xml/neukolln.osm".into(),
+        }
+    }
+}
+
+/// Shared by the connection threads.
+pub(crate) struct State {
+    pub(crate) data: routes::Data,
+    pub(crate) faults: Mutex<HashMap<Service, Vec<Fault>>>,
+    pub(crate) counts: Mutex<HashMap<Service, usize>>,
+    pub(crate) base: String,
+}
+
+/// A running stand-in server; stops when dropped.
+pub struct StandIn {
+    addr: SocketAddr,
+    state: Arc<State>,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+/// The base URL of each service, for the engine's `--*-url` options.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ServiceUrls {
+    /// Nominatim (`…/search`).
+    pub nominatim: String,
+    /// Mapillary tiles (`…/maps/vtp/mly1_public/2/{z}/{x}/{y}`).
+    pub tiles: String,
+    /// Mapillary Graph API.
+    pub graph: String,
+    /// Overpass API (`…/map`, `…/interpreter`).
+    pub overpass: String,
+}
+
+impl StandIn {
+    /// Loads the fixtures and starts serving.
+    pub fn start(options: Options) -> io::Result<StandIn> {
+        let listener = TcpListener::bind(("127.0.0.1", options.port))?;
+        let addr = listener.local_addr()?;
+        let base = format!("http://{addr}");
+        let data = routes::Data::load(&options, &base)?;
+        let state = Arc::new(State {
+            data,
+            faults: Mutex::new(HashMap::new()),
+            counts: Mutex::new(HashMap::new()),
+            base,
+        });
+        let stop = Arc::new(AtomicBool::new(false));
+        let (st, sp) = (state.clone(), stop.clone());
+        let thread = std::thread::spawn(move || {
+            for conn in listener.incoming() {
+                if sp.load(Ordering::SeqCst) {
+                    break;
+                }
+                if let Ok(stream) = conn {
+                    let st = st.clone();
+                    std::thread::spawn(move || http::serve_connection(stream, &st));
+                }
+            }
+        });
+        Ok(StandIn {
+            addr,
+            state,
+            stop,
+            thread: Some(thread),
+        })
+    }
+
+    /// `http://127.0.0.1:<port>`.
+    pub fn base_url(&self) -> String {
+        self.state.base.clone()
+    }
+
+    /// The address served.
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// The base URL of every service.
+    pub fn urls(&self) -> ServiceUrls {
+        service_urls(&self.state.base)
+    }
+
+    /// Answers the next `times` requests to `service` with `fault`.
+    pub fn inject(&self, service: Service, fault: Fault, times: usize) {
+        let mut f = self.state.faults.lock().expect("fault queue");
+        f.entry(service)
+            .or_default()
+            .extend(std::iter::repeat_n(fault, times));
+    }
+
+    /// Requests answered so far, per service (faults included).
+    pub fn counts(&self) -> HashMap<Service, usize> {
+        self.state.counts.lock().expect("counts").clone()
+    }
+
+    /// Blocks serving until the process is killed (for `mapit fixtures serve`).
+    pub fn wait(mut self) {
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// The service URLs under a base URL.
+pub fn service_urls(base: &str) -> ServiceUrls {
+    ServiceUrls {
+        nominatim: format!("{base}/nominatim"),
+        tiles: format!("{base}/tiles"),
+        graph: format!("{base}/graph"),
+        overpass: format!("{base}/overpass"),
+    }
+}
+
+impl Drop for StandIn {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        // Wake the accept loop so it sees the flag.
+        let _ = TcpStream::connect_timeout(&self.addr, Duration::from_millis(200));
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
