@@ -8,58 +8,13 @@
 //! `--torch` also runs `tests/mapper_reference/reference.py bench` (needs
 //! Python with torch) with the same thread count, for comparison.
 
-use std::collections::BTreeMap;
 use std::time::Instant;
 
-use mapit_mapper::config::Need;
-use mapit_mapper::{CpuBackend, MapperConfig, ModelCamera, Tensor, Weights};
+use mapit_mapper::{CpuBackend, MapperConfig, ModelCamera, Tensor};
 
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-
-    fn normal(&mut self) -> f32 {
-        // Sum of uniforms: cheap and good enough for benchmark weights.
-        (0..4).map(|_| self.next()).sum::<f32>() - 2.0
-    }
-}
-
-fn random_weights(config: &MapperConfig) -> Weights {
-    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
-    let mut tensors = BTreeMap::new();
-    for (name, shape, need) in config.expected_tensors() {
-        if need == Need::Optional {
-            continue;
-        }
-        let n: usize = shape.iter().product();
-        let fan_in = if shape.len() >= 2 { n / shape[0] } else { 1 };
-        let data: Vec<f32> = (0..n)
-            .map(|_| {
-                if name.ends_with("running_var") {
-                    0.5 + rng.next()
-                } else if shape.len() >= 2 && !name.contains("token") && !name.contains("pos_embed")
-                {
-                    rng.normal() / (fan_in as f32).sqrt()
-                } else {
-                    0.2 * rng.normal()
-                        + if name.ends_with("weight") || name.ends_with("gamma") {
-                            1.0
-                        } else {
-                            0.0
-                        }
-                }
-            })
-            .collect();
-        tensors.insert(name, Tensor::new(shape, data).expect("sized"));
-    }
-    Weights::from_tensors(tensors).expect("weights built from the expected list")
-}
+#[path = "common/random_weights.rs"]
+mod random_weights;
+use random_weights::{random_weights, Rng};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();

@@ -11,8 +11,8 @@ use crate::tensor::Tensor;
 use crate::vit::{tensor, Vit};
 use crate::weights::Weights;
 
-const MEAN: [f32; 3] = [0.485, 0.456, 0.406];
-const STD: [f32; 3] = [0.229, 0.224, 0.225];
+pub(crate) const MEAN: [f32; 3] = [0.485, 0.456, 0.406];
+pub(crate) const STD: [f32; 3] = [0.229, 0.224, 0.225];
 
 /// Why a forward pass could not run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -78,7 +78,7 @@ pub struct CpuBackend {
     decoder: Decoder,
 }
 
-fn chw_from_hwc(m: &Map) -> Tensor {
+pub(crate) fn chw_from_hwc(m: &Map) -> Tensor {
     let mut out = vec![0.0f32; m.data.len()];
     for p in 0..m.h * m.w {
         for c in 0..m.c {

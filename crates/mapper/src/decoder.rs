@@ -13,41 +13,170 @@ use crate::vit::tensor;
 use crate::weights::Weights;
 
 const BN_EPS: f64 = 1e-5;
-const IN_EPS: f32 = 1e-5;
+pub(crate) const IN_EPS: f32 = 1e-5;
 
-/// A convolution followed by eval-mode BatchNorm, folded into one conv.
-fn conv_bn(weights: &Weights, conv: &str, bn: &str, stride: usize, pad: usize) -> Conv2d {
-    let w = tensor(weights, &format!("decoder.{conv}.weight"));
-    let (cout, cin, k) = (w.shape()[0], w.shape()[1], w.shape()[2]);
-    let get = |p: &str| tensor(weights, &format!("decoder.{bn}.{p}")).data();
-    let (gamma, beta, mean, var) = (
-        get("weight"),
-        get("bias"),
-        get("running_mean"),
-        get("running_var"),
-    );
-    let per = cin * k * k;
-    let mut folded = w.data().to_vec();
-    let mut bias = vec![0.0f32; cout];
-    for o in 0..cout {
-        let s = f64::from(gamma[o]) / (f64::from(var[o]) + BN_EPS).sqrt();
-        folded[o * per..(o + 1) * per]
-            .iter_mut()
-            .for_each(|v| *v = (f64::from(*v) * s) as f32);
-        bias[o] = (f64::from(beta[o]) - f64::from(mean[o]) * s) as f32;
-    }
-    Conv2d::new(&folded, cout, cin, k, stride, pad, Some(bias))
+/// A convolution's parameters as the model uses them: PyTorch-layout
+/// `(cout, cin, k, k)` weights with any BatchNorm already folded in, so every
+/// backend starts from the same numbers.
+#[derive(Debug, Clone)]
+pub struct ConvSpec {
+    /// `cout × cin × k × k` weights.
+    pub weight: Vec<f32>,
+    /// Per-output-channel bias (the folded BatchNorm shift, or the conv's own).
+    pub bias: Option<Vec<f32>>,
+    /// Output channels.
+    pub cout: usize,
+    /// Input channels.
+    pub cin: usize,
+    /// Kernel side.
+    pub k: usize,
+    /// Stride.
+    pub stride: usize,
+    /// Zero padding on every side.
+    pub pad: usize,
 }
 
-fn plain_conv(weights: &Weights, name: &str, stride: usize, pad: usize, with_bias: bool) -> Conv2d {
-    let w = tensor(weights, &format!("decoder.{name}.weight"));
-    let (cout, cin, k) = (w.shape()[0], w.shape()[1], w.shape()[2]);
-    let bias = with_bias.then(|| {
-        tensor(weights, &format!("decoder.{name}.bias"))
-            .data()
-            .to_vec()
-    });
-    Conv2d::new(w.data(), cout, cin, k, stride, pad, bias)
+impl ConvSpec {
+    /// A convolution followed by eval-mode BatchNorm, folded into one conv.
+    fn folded(weights: &Weights, conv: &str, bn: &str, stride: usize, pad: usize) -> Self {
+        let w = tensor(weights, &format!("decoder.{conv}.weight"));
+        let (cout, cin, k) = (w.shape()[0], w.shape()[1], w.shape()[2]);
+        let get = |p: &str| tensor(weights, &format!("decoder.{bn}.{p}")).data();
+        let (gamma, beta, mean, var) = (
+            get("weight"),
+            get("bias"),
+            get("running_mean"),
+            get("running_var"),
+        );
+        let per = cin * k * k;
+        let mut folded = w.data().to_vec();
+        let mut bias = vec![0.0f32; cout];
+        for o in 0..cout {
+            let s = f64::from(gamma[o]) / (f64::from(var[o]) + BN_EPS).sqrt();
+            folded[o * per..(o + 1) * per]
+                .iter_mut()
+                .for_each(|v| *v = (f64::from(*v) * s) as f32);
+            bias[o] = (f64::from(beta[o]) - f64::from(mean[o]) * s) as f32;
+        }
+        Self {
+            weight: folded,
+            bias: Some(bias),
+            cout,
+            cin,
+            k,
+            stride,
+            pad,
+        }
+    }
+
+    fn plain(weights: &Weights, name: &str, stride: usize, pad: usize, with_bias: bool) -> Self {
+        let w = tensor(weights, &format!("decoder.{name}.weight"));
+        let (cout, cin, k) = (w.shape()[0], w.shape()[1], w.shape()[2]);
+        let bias = with_bias.then(|| {
+            tensor(weights, &format!("decoder.{name}.bias"))
+                .data()
+                .to_vec()
+        });
+        Self {
+            weight: w.data().to_vec(),
+            bias,
+            cout,
+            cin,
+            k,
+            stride,
+            pad,
+        }
+    }
+
+    fn build(&self) -> Conv2d {
+        Conv2d::new(
+            &self.weight,
+            self.cout,
+            self.cin,
+            self.k,
+            self.stride,
+            self.pad,
+            self.bias.clone(),
+        )
+    }
+}
+
+/// A torchvision `BasicBlock`'s convolutions.
+#[derive(Debug, Clone)]
+pub struct BlockSpec {
+    /// 3×3, possibly strided, + BN + ReLU.
+    pub conv1: ConvSpec,
+    /// 3×3 + BN, before the residual add and ReLU.
+    pub conv2: ConvSpec,
+    /// 1×1 strided conv + BN on the identity path, when the shape changes.
+    pub downsample: Option<ConvSpec>,
+}
+
+impl BlockSpec {
+    fn new(weights: &Weights, name: &str, stride: usize, downsample: bool) -> Self {
+        Self {
+            conv1: ConvSpec::folded(
+                weights,
+                &format!("{name}.conv1"),
+                &format!("{name}.bn1"),
+                stride,
+                1,
+            ),
+            conv2: ConvSpec::folded(
+                weights,
+                &format!("{name}.conv2"),
+                &format!("{name}.bn2"),
+                1,
+                1,
+            ),
+            downsample: downsample.then(|| {
+                ConvSpec::folded(
+                    weights,
+                    &format!("{name}.downsample.0"),
+                    &format!("{name}.downsample.1"),
+                    stride,
+                    0,
+                )
+            }),
+        }
+    }
+}
+
+/// Every convolution of the decoder, BatchNorm folded, in the order the
+/// forward pass uses them.
+#[derive(Debug, Clone)]
+pub struct DecoderSpec {
+    /// 7×7 stride-2 conv + BN + ReLU.
+    pub first: ConvSpec,
+    /// `layer1..layer3`, two blocks each.
+    pub layers: [[BlockSpec; 2]; 3],
+    /// The 1×1 convs of `up3_skip`, `up2_skip`, `up1_skip`.
+    pub up: [ConvSpec; 3],
+    /// The head's 3×3 conv (followed by InstanceNorm and ReLU).
+    pub head_conv: ConvSpec,
+    /// The final 1×1 conv to class logits (with bias).
+    pub head_out: ConvSpec,
+}
+
+impl DecoderSpec {
+    /// Reads and folds the decoder's weights.
+    pub fn new(weights: &Weights) -> Self {
+        let layer = |i: usize, stride: usize| {
+            [
+                BlockSpec::new(weights, &format!("layer{i}.0"), stride, i > 1),
+                BlockSpec::new(weights, &format!("layer{i}.1"), 1, false),
+            ]
+        };
+        let up =
+            |name: &str| ConvSpec::plain(weights, &format!("{name}.upsample_layer.1"), 1, 0, false);
+        Self {
+            first: ConvSpec::folded(weights, "first_conv", "bn1", 2, 3),
+            layers: [layer(1, 1), layer(2, 2), layer(3, 2)],
+            up: [up("up3_skip"), up("up2_skip"), up("up1_skip")],
+            head_conv: ConvSpec::plain(weights, "segmentation_head.0", 1, 1, false),
+            head_out: ConvSpec::plain(weights, "segmentation_head.4", 1, 0, true),
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -58,31 +187,11 @@ struct BasicBlock {
 }
 
 impl BasicBlock {
-    fn new(weights: &Weights, name: &str, stride: usize, downsample: bool) -> Self {
+    fn new(spec: &BlockSpec) -> Self {
         Self {
-            conv1: conv_bn(
-                weights,
-                &format!("{name}.conv1"),
-                &format!("{name}.bn1"),
-                stride,
-                1,
-            ),
-            conv2: conv_bn(
-                weights,
-                &format!("{name}.conv2"),
-                &format!("{name}.bn2"),
-                1,
-                1,
-            ),
-            downsample: downsample.then(|| {
-                conv_bn(
-                    weights,
-                    &format!("{name}.downsample.0"),
-                    &format!("{name}.downsample.1"),
-                    stride,
-                    0,
-                )
-            }),
+            conv1: spec.conv1.build(),
+            conv2: spec.conv2.build(),
+            downsample: spec.downsample.as_ref().map(ConvSpec::build),
         }
     }
 
@@ -156,21 +265,21 @@ pub struct Decoder {
 impl Decoder {
     /// Builds the decoder from validated weights.
     pub fn new(weights: &Weights) -> Self {
-        let layer = |i: usize, stride: usize| {
-            [
-                BasicBlock::new(weights, &format!("layer{i}.0"), stride, i > 1),
-                BasicBlock::new(weights, &format!("layer{i}.1"), 1, false),
-            ]
-        };
-        let up = |name: &str| UpsamplingAdd {
-            conv: plain_conv(weights, &format!("{name}.upsample_layer.1"), 1, 0, false),
-        };
+        let spec = DecoderSpec::new(weights);
+        let block = |b: &[BlockSpec; 2]| [BasicBlock::new(&b[0]), BasicBlock::new(&b[1])];
         Self {
-            first: conv_bn(weights, "first_conv", "bn1", 2, 3),
-            layers: [layer(1, 1), layer(2, 2), layer(3, 2)],
-            up: [up("up3_skip"), up("up2_skip"), up("up1_skip")],
-            head_conv: plain_conv(weights, "segmentation_head.0", 1, 1, false),
-            head_out: plain_conv(weights, "segmentation_head.4", 1, 0, true),
+            first: spec.first.build(),
+            layers: [
+                block(&spec.layers[0]),
+                block(&spec.layers[1]),
+                block(&spec.layers[2]),
+            ],
+            up: spec
+                .up
+                .each_ref()
+                .map(|c| UpsamplingAdd { conv: c.build() }),
+            head_conv: spec.head_conv.build(),
+            head_out: spec.head_out.build(),
         }
     }
 

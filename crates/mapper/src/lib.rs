@@ -29,6 +29,9 @@
 //! # Ok(()) }
 //! ```
 //!
+//! With the `wgpu` feature, [`wgpu::GpuBackend`] runs the same network as
+//! WGSL compute kernels (natively or on WebGPU in the browser).
+//!
 //! Image decoding is the caller's job; nothing here does I/O, so the crate
 //! builds for `wasm32-unknown-unknown` (without the default `parallel`
 //! feature, which runs matrix products on rayon).
@@ -46,6 +49,9 @@ pub mod safetensors;
 pub mod tensor;
 pub mod vit;
 pub mod weights;
+#[cfg(feature = "wgpu")]
+#[path = "gpu/mod.rs"]
+pub mod wgpu;
 pub mod zip;
 
 pub use config::{BevConfig, DecoderConfig, MapperConfig, VitConfig};

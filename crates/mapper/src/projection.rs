@@ -53,23 +53,37 @@ fn corners(ix: f32, iy: f32, h: usize, w: usize) -> [Option<(usize, usize, f32)>
     ]
 }
 
+/// The scale-bin taps of every polar row (far to near) for the
+/// feature-grid focal length `fy` and `bins` scale bins: up to two
+/// (bin, weight) pairs, in `grid_sample`'s summation order; bins outside the
+/// classifier's range are `None` (zero padding, not clamped).
+///
+/// Only the camera decides them, so backends share this host-side
+/// computation and agree with the reference to the last bit.
+pub fn depth_bin_taps(fy: f32, bins: usize, bev: &BevConfig) -> Vec<[Option<(usize, f32)>; 2]> {
+    let (smin, smax) = bev.scale_range;
+    // Continuous bin coordinate of each depth, via grid_sample's
+    // align_corners=True round trip: y = 2·(log2(f/z) − min)/(max − min) − 1.
+    depths(bev)
+        .iter()
+        .map(|&z| {
+            let g = ((fy / z).log2() - smin) / (smax - smin) * 2.0 - 1.0;
+            let iy = (g + 1.0) / 2.0 * (bins as f32 - 1.0);
+            // The sampled map is one column wide, so the east corners (1 and
+            // 3) always fall outside it.
+            let [nw, _, sw, _] = corners(0.0, iy, bins, 1);
+            [nw.map(|(b, _, wt)| (b, wt)), sw.map(|(b, _, wt)| (b, wt))]
+        })
+        .collect()
+}
+
 /// Polar projection. `features` is `h × w × L`, `scales` is `h × w × S`
 /// (scale-classifier logits), `fy` the feature-grid focal length. Returns a
 /// `Z × w × L` map (depth row, image column, channel).
 pub fn polar(features: &Map, scales: &Map, fy: f32, bev: &BevConfig) -> Map {
     let (h, w, l, s) = (features.h, features.w, features.c, scales.c);
     let zs = depths(bev);
-    let (smin, smax) = bev.scale_range;
-    // Continuous bin coordinate of each depth, via grid_sample's
-    // align_corners=True round trip: y = 2·(log2(f/z) − min)/(max − min) − 1.
-    let bins: Vec<[Option<(usize, usize, f32)>; 4]> = zs
-        .iter()
-        .map(|&z| {
-            let g = ((fy / z).log2() - smin) / (smax - smin) * 2.0 - 1.0;
-            let iy = (g + 1.0) / 2.0 * (s as f32 - 1.0);
-            corners(0.0, iy, s, 1)
-        })
-        .collect();
+    let bins = depth_bin_taps(fy, s, bev);
     let nz = zs.len();
     // score[w][r][h], so the softmax over rows h is contiguous.
     let mut score = vec![0.0f32; w * nz * h];
@@ -78,7 +92,7 @@ pub fn polar(features: &Map, scales: &Map, fy: f32, bev: &BevConfig) -> Map {
             let logits = &scales.data[(y * w + x) * s..(y * w + x + 1) * s];
             for (r, cs) in bins.iter().enumerate() {
                 let mut acc = 0.0f32;
-                for (bin, _, wt) in cs.iter().flatten() {
+                for (bin, wt) in cs.iter().flatten() {
                     acc += logits[*bin] * wt;
                 }
                 score[(x * nz + r) * h + y] = acc;
@@ -117,9 +131,46 @@ pub fn polar(features: &Map, scales: &Map, fy: f32, bev: &BevConfig) -> Map {
 /// row 0 farthest) and its frustum mask.
 pub fn cartesian(polar: &Map, fx: f32, cx: f32, bev: &BevConfig) -> (Map, Vec<bool>) {
     let (nz, wf, l) = (polar.h, polar.w, polar.c);
+    let nx = bev.num_columns();
+    let (taps, valid) = cartesian_taps(nz, wf, fx, cx, bev);
+    let mut out = vec![0.0f32; nz * nx * l];
+    for (cell, cs) in taps.iter().enumerate() {
+        let dst = &mut out[cell * l..(cell + 1) * l];
+        for (r, col, wt) in cs.iter().flatten() {
+            let src = &polar.data[(r * wf + col) * l..(r * wf + col + 1) * l];
+            for (d, &v) in dst.iter_mut().zip(src) {
+                *d += v * wt;
+            }
+        }
+    }
+    (
+        Map {
+            h: nz,
+            w: nx,
+            c: l,
+            data: out,
+        },
+        valid,
+    )
+}
+
+/// Bilinear corners each BEV cell (row-major `Z × X`) reads from an
+/// `nz × wf` polar map, as (polar row, polar column, weight) in
+/// `grid_sample`'s summation order, and the frustum mask.
+///
+/// Only the camera decides them, so backends share this host-side
+/// computation: the mask is then bit-identical everywhere.
+#[allow(clippy::type_complexity)]
+pub fn cartesian_taps(
+    nz: usize,
+    wf: usize,
+    fx: f32,
+    cx: f32,
+    bev: &BevConfig,
+) -> (Vec<[Option<(usize, usize, f32)>; 4]>, Vec<bool>) {
     let step = bev.step();
     let nx = bev.num_columns();
-    let mut out = vec![0.0f32; nz * nx * l];
+    let mut taps = Vec::with_capacity(nz * nx);
     let mut valid = vec![false; nz * nx];
     let (wf32, nz32) = (wf as f32, nz as f32);
     for i in 0..nz {
@@ -133,25 +184,11 @@ pub fn cartesian(polar: &Map, fx: f32, cx: f32, bev: &BevConfig) -> (Map, Vec<bo
             let u = fx * x / (z + 1e-8) + cx;
             let gx = (u + 0.5) / wf32 * 2.0 - 1.0;
             let ix = gx * (wf32 / 2.0) + (wf32 - 1.0) / 2.0;
-            let dst = &mut out[(i * nx + j) * l..(i * nx + j + 1) * l];
-            let mut ones = 0.0f32;
-            for (r, col, wt) in corners(ix, iy, nz, wf).iter().flatten() {
-                ones += wt;
-                let src = &polar.data[(r * wf + col) * l..(r * wf + col + 1) * l];
-                for (d, &v) in dst.iter_mut().zip(src) {
-                    *d += v * wt;
-                }
-            }
+            let cs = corners(ix, iy, nz, wf);
+            let ones: f32 = cs.iter().flatten().map(|c| c.2).sum();
             valid[i * nx + j] = ones > 1.0 - 1e-4;
+            taps.push(cs);
         }
     }
-    (
-        Map {
-            h: nz,
-            w: nx,
-            c: l,
-            data: out,
-        },
-        valid,
-    )
+    (taps, valid)
 }

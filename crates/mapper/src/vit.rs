@@ -8,12 +8,12 @@
 
 use crate::config::VitConfig;
 use crate::ops::activation::{gelu_inplace, softmax_inplace};
-use crate::ops::matmul::{gemm, Bias, MatRef, PackedB};
+use crate::ops::matmul::{gemm, gemm_seq, Bias, MatRef, PackedB};
 use crate::ops::norm::layer_norm;
 use crate::ops::resize::{resize_aa, Filter};
 use crate::weights::Weights;
 
-const LN_EPS: f32 = 1e-6;
+pub(crate) const LN_EPS: f32 = 1e-6;
 
 #[derive(Debug, Clone)]
 struct Linear {
@@ -72,6 +72,32 @@ struct Block {
     fc1: Linear,
     fc2: Linear,
     ls2: Vec<f32>,
+}
+
+/// Resamples the trained `(1 + g·g) × embed_dim` positional embedding `pos`
+/// to an `hp × wp` patch grid: row 0 is the class token's (never
+/// resampled), then one row per patch. It depends only on the input size, so
+/// every backend computes it here on the CPU.
+pub fn interpolate_pos_embed(pos: &[f32], cfg: &VitConfig, hp: usize, wp: usize) -> Vec<f32> {
+    let (g, e) = (cfg.pos_grid, cfg.embed_dim);
+    if hp == g && wp == g {
+        return pos.to_vec();
+    }
+    // (g·g, e) → planar (e, g, g), resample, back to (hp·wp, e).
+    let grid = &pos[e..];
+    let mut planar = vec![0.0f32; e * g * g];
+    for t in 0..g * g {
+        for c in 0..e {
+            planar[c * g * g + t] = grid[t * e + c];
+        }
+    }
+    let resized = resize_aa(&planar, e, g, g, hp, wp, Filter::Cubic);
+    let mut out = Vec::with_capacity((1 + hp * wp) * e);
+    out.extend_from_slice(&pos[..e]);
+    for t in 0..hp * wp {
+        out.extend((0..e).map(|c| resized[c * hp * wp + t]));
+    }
+    out
 }
 
 /// The image encoder, with weights packed for [`gemm`].
@@ -134,25 +160,7 @@ impl Vit {
     /// Positional embeddings for an `hp × wp` patch grid: row 0 is the class
     /// token's (never resampled), then one row per patch.
     pub fn pos_embed(&self, hp: usize, wp: usize) -> Vec<f32> {
-        let (g, e) = (self.cfg.pos_grid, self.cfg.embed_dim);
-        if hp == g && wp == g {
-            return self.pos.clone();
-        }
-        // (g·g, e) → planar (e, g, g), resample, back to (hp·wp, e).
-        let grid = &self.pos[e..];
-        let mut planar = vec![0.0f32; e * g * g];
-        for t in 0..g * g {
-            for c in 0..e {
-                planar[c * g * g + t] = grid[t * e + c];
-            }
-        }
-        let resized = resize_aa(&planar, e, g, g, hp, wp, Filter::Cubic);
-        let mut out = Vec::with_capacity((1 + hp * wp) * e);
-        out.extend_from_slice(&self.pos[..e]);
-        for t in 0..hp * wp {
-            out.extend((0..e).map(|c| resized[c * hp * wp + t]));
-        }
-        out
+        interpolate_pos_embed(&self.pos, &self.cfg, hp, wp)
     }
 
     /// Encodes a normalised planar `(3, hp·p, wp·p)` image; returns the
@@ -234,35 +242,41 @@ impl Vit {
             row[..e].iter_mut().for_each(|v| *v *= scale);
         }
         let mut merged = vec![0.0f32; n * e];
-        let mut scores = vec![0.0f32; n * n];
+        // Blocks of query rows, so each block's scores (rows × n) stay in
+        // cache from the product through the softmax to the product with V,
+        // instead of an n × n matrix going through memory three times.
+        const ROWS: usize = 64;
         for hd in 0..heads {
             let kt = PackedB::from_fn(d, n, |kk, j| qkv[j * 3 * e + e + hd * d + kk]);
-            gemm(
-                MatRef {
-                    data: &qkv[hd * d..],
-                    m: n,
-                    stride: 3 * e,
-                },
-                &kt,
-                Bias::None,
-                &mut scores,
-                n,
-            );
-            crate::ops::par::for_each_chunk(&mut scores, n * 16, |_, rows| {
-                rows.chunks_exact_mut(n).for_each(softmax_inplace)
-            });
             let v = PackedB::from_fn(n, d, |kk, j| qkv[kk * 3 * e + 2 * e + hd * d + j]);
-            gemm(
-                MatRef {
-                    data: &scores,
-                    m: n,
-                    stride: n,
-                },
-                &v,
-                Bias::None,
-                &mut merged[hd * d..],
-                e,
-            );
+            crate::ops::par::for_each_chunk(&mut merged, ROWS * e, |blk_i, out| {
+                let r0 = blk_i * ROWS;
+                let rows = out.len() / e;
+                let mut scores = vec![0.0f32; rows * n];
+                gemm_seq(
+                    MatRef {
+                        data: &qkv[r0 * 3 * e + hd * d..],
+                        m: rows,
+                        stride: 3 * e,
+                    },
+                    &kt,
+                    Bias::None,
+                    &mut scores,
+                    n,
+                );
+                scores.chunks_exact_mut(n).for_each(softmax_inplace);
+                gemm_seq(
+                    MatRef {
+                        data: &scores,
+                        m: rows,
+                        stride: n,
+                    },
+                    &v,
+                    Bias::None,
+                    &mut out[hd * d..],
+                    e,
+                );
+            });
         }
         blk.proj.apply(&merged, n)
     }

@@ -4,106 +4,11 @@
 //! and pitch. No Python is needed to run them.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
 
-use mapit_mapper::{
-    preprocess, Camera, CpuBackend, Gravity, Prediction, PreprocessOptions, StoreAs, Tensor,
-    Weights, WeightsError,
-};
+use mapit_mapper::{preprocess, CpuBackend, Prediction, StoreAs, Tensor, Weights, WeightsError};
 
-fn golden_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
-}
-
-fn read(name: &str) -> Vec<u8> {
-    std::fs::read(golden_dir().join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
-}
-
-/// A `.npy` array: shape and values as f32 (little-endian `<f4` or `|u1`).
-struct Npy {
-    shape: Vec<usize>,
-    data: Vec<f32>,
-}
-
-fn npy(name: &str) -> Npy {
-    let b = read(&format!("{name}.npy"));
-    assert_eq!(&b[..6], b"\x93NUMPY", "{name}: not npy");
-    let (hlen, start) = if b[6] == 1 {
-        (u16::from_le_bytes([b[8], b[9]]) as usize, 10)
-    } else {
-        (u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as usize, 12)
-    };
-    let header = std::str::from_utf8(&b[start..start + hlen]).unwrap();
-    assert!(
-        header.contains("'fortran_order': False"),
-        "{name}: {header}"
-    );
-    let shape_s = &header[header.find("'shape': (").unwrap() + 10..];
-    let shape: Vec<usize> = shape_s[..shape_s.find(')').unwrap()]
-        .split(',')
-        .filter_map(|s| s.trim().parse().ok())
-        .collect();
-    let body = &b[start + hlen..];
-    let data: Vec<f32> = if header.contains("'<f4'") {
-        body.chunks_exact(4)
-            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-            .collect()
-    } else if header.contains("'|u1'") {
-        body.iter().map(|&v| f32::from(v)).collect()
-    } else {
-        panic!("{name}: unsupported dtype in {header}")
-    };
-    assert_eq!(data.len(), shape.iter().product::<usize>(), "{name}: size");
-    Npy { shape, data }
-}
-
-fn meta() -> serde_json::Value {
-    serde_json::from_slice(&read("meta.json")).unwrap()
-}
-
-fn max_abs_diff(name: &str, got: &[f32], want: &Npy, shape: &[usize]) -> f32 {
-    assert_eq!(shape, want.shape.as_slice(), "{name}: shape");
-    assert_eq!(got.len(), want.data.len(), "{name}: length");
-    let d = got
-        .iter()
-        .zip(&want.data)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0f32, f32::max);
-    let scale = want.data.iter().map(|v| v.abs()).fold(0.0f32, f32::max);
-    eprintln!("{name:>18}: max |Δ| = {d:.3e} (max |ref| = {scale:.3e})");
-    d
-}
-
-fn input() -> (Vec<u8>, usize, usize, Camera, Gravity, PreprocessOptions) {
-    let m = meta();
-    let rgb = npy("input_rgb");
-    let (h, w) = (rgb.shape[0], rgb.shape[1]);
-    let f = |k: &str| m[k].as_f64().unwrap();
-    let cam = Camera {
-        width: w,
-        height: h,
-        fx: f("fx"),
-        fy: f("fy"),
-        cx: f("cx"),
-        cy: f("cy"),
-    };
-    let opts = PreprocessOptions {
-        target_size: m["target_size"].as_u64().unwrap() as usize,
-        ..Default::default()
-    };
-    let bytes = rgb.data.iter().map(|&v| v as u8).collect();
-    (
-        bytes,
-        w,
-        h,
-        cam,
-        Gravity {
-            roll: f("roll"),
-            pitch: f("pitch"),
-        },
-        opts,
-    )
-}
+mod common;
+use common::{input, max_abs_diff, meta, npy, read};
 
 #[test]
 fn checkpoint_and_safetensors_load_the_same_model() {

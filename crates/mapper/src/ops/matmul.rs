@@ -83,6 +83,28 @@ pub struct MatRef<'a> {
     pub stride: usize,
 }
 
+/// [`gemm`] on the calling thread only, for callers that already run in
+/// parallel (blocked attention).
+pub fn gemm_seq(a: MatRef<'_>, b: &PackedB, bias: Bias<'_>, c: &mut [f32], ldc: usize) {
+    let (m, k, n) = (a.m, b.k, b.n);
+    assert!(
+        ldc >= n && c.len() >= m.saturating_sub(1) * ldc + n,
+        "output too small"
+    );
+    assert!(
+        m == 0 || a.data.len() >= (m - 1) * a.stride + k,
+        "A too small"
+    );
+    if m == 0 || n == 0 {
+        return;
+    }
+    let c = &mut c[..(m - 1) * ldc + n];
+    for (chunk, cblock) in c.chunks_mut(MC_MAX * ldc).enumerate() {
+        let i0 = chunk * MC_MAX;
+        gemm_block(a, i0, MC_MAX.min(m - i0), b, bias, cblock, ldc);
+    }
+}
+
 /// `C[i][j] = Σ_k A[i][k]·B[k][j] + bias[j]`, written into `c` with row
 /// stride `ldc` (only the first `b.n()` columns of each row are touched).
 pub fn gemm(a: MatRef<'_>, b: &PackedB, bias: Bias<'_>, c: &mut [f32], ldc: usize) {
@@ -169,7 +191,17 @@ fn gemm_block(
             let panel = |rp: usize| &apack[rp * MR * kc..(rp + 1) * MR * kc];
             let mut rp = 0;
             while rp < row_panels {
-                if wide && rp + 1 < row_panels {
+                if wide && rp + 3 < row_panels {
+                    let accs = kernel_quad(
+                        kc,
+                        [panel(rp), panel(rp + 1), panel(rp + 2), panel(rp + 3)],
+                        bp,
+                    );
+                    for (q, acc) in accs.iter().enumerate() {
+                        store(rp + q, acc);
+                    }
+                    rp += 4;
+                } else if wide && rp + 1 < row_panels {
                     let [a0, a1] = kernel_pair(kc, panel(rp), panel(rp + 1), bp);
                     store(rp, &a0);
                     store(rp + 1, &a1);
@@ -238,6 +270,47 @@ unsafe fn kernel_pair_avx512(kc: usize, ap0: &[f32], ap1: &[f32], bp: &[f32]) ->
         }
     }
     [acc0, acc1]
+}
+
+/// Sixteen rows at once with AVX-512: sixteen accumulators hide the FMA
+/// latency (eight, as in the pair kernel, only just cover two ports of
+/// four-cycle FMAs), and each B row loaded is used sixteen times.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn kernel_quad_avx512(kc: usize, ap: [&[f32]; 4], bp: &[f32]) -> [Acc; 4] {
+    let mut acc = [[[0.0f32; NR]; MR]; 4];
+    // Iterators, not indices: no bounds checks between the FMAs, so the B
+    // row is loaded once per step.
+    let steps = ap[0]
+        .chunks_exact(MR)
+        .zip(ap[1].chunks_exact(MR))
+        .zip(ap[2].chunks_exact(MR))
+        .zip(ap[3].chunks_exact(MR))
+        .zip(bp.chunks_exact(NR))
+        .take(kc);
+    for ((((a0, a1), a2), a3), b) in steps {
+        for (q, a) in [a0, a1, a2, a3].into_iter().enumerate() {
+            for r in 0..MR {
+                for j in 0..NR {
+                    acc[q][r][j] = a[r].mul_add(b[j], acc[q][r][j]);
+                }
+            }
+        }
+    }
+    acc
+}
+
+#[inline]
+fn kernel_quad(kc: usize, ap: [&[f32]; 4], bp: &[f32]) -> [Acc; 4] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: only called when wide_kernel_available() said yes.
+        unsafe { kernel_quad_avx512(kc, ap, bp) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        ap.map(|a| kernel(kc, a, bp))
+    }
 }
 
 fn wide_kernel_available() -> bool {

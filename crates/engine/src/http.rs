@@ -1,0 +1,668 @@
+//! A blocking HTTP client shaped by what the services tolerate: a
+//! token-bucket rate limit per service, one global concurrency cap,
+//! retries with exponential backoff and seeded jitter, a timeout per
+//! request, and request counters per service.
+//!
+//! MIA sent Graph and CDN requests without any retry, retried tiles three
+//! times without backoff (bad tokens included) and had no Nominatim throttle
+//! (weaknesses §6.13–§6.15). Here every answer goes through a [`Verdict`]:
+//! the caller's classifier says whether a response is data, a retryable
+//! failure (timeouts, 429, 5xx, `"is_transient": true`, a truncated body,
+//! an Overpass runtime-error remark) or a permanent one (bad token, missing
+//! image), and only the retryable ones are tried again.
+//!
+//! The Mapillary token is never part of a URL: [`Client::get`] takes the
+//! headers of a [`mapit_mapillary::request::Request`], whose
+//! `Authorization: OAuth …` value is the only place the token travels, and
+//! [`Redactor`] scrubs it from any text the engine writes or prints.
+
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+/// The services the engine talks to; each has its own rate limit and counter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Service {
+    /// Nominatim search.
+    Nominatim,
+    /// Mapillary coverage tiles.
+    Tiles,
+    /// Mapillary Graph API.
+    Graph,
+    /// Thumbnail bytes behind the Graph API's signed URLs.
+    Cdn,
+    /// Overpass API.
+    Overpass,
+}
+
+impl Service {
+    /// All services, in a fixed order.
+    pub const ALL: [Service; 5] = [
+        Service::Nominatim,
+        Service::Tiles,
+        Service::Graph,
+        Service::Cdn,
+        Service::Overpass,
+    ];
+
+    /// Lower-case name (`graph`), as in configs and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Service::Nominatim => "nominatim",
+            Service::Tiles => "tiles",
+            Service::Graph => "graph",
+            Service::Cdn => "cdn",
+            Service::Overpass => "overpass",
+        }
+    }
+
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// What the caller makes of one response.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Verdict {
+    /// The response is usable.
+    Accept,
+    /// Try again after a backoff; the text says why.
+    Retry(String),
+    /// Give up; the text says why.
+    Fail(String),
+}
+
+/// Why a request produced no usable response.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum HttpError {
+    /// Retrying cannot help (bad token, missing object, bad request).
+    #[error("{service} {url}: {reason}")]
+    Permanent {
+        /// Service name.
+        service: &'static str,
+        /// The URL (never holds the token).
+        url: String,
+        /// The classifier's or transport's reason.
+        reason: String,
+        /// HTTP status, when there was one.
+        status: Option<u16>,
+    },
+    /// Every attempt failed with a retryable error.
+    #[error("{service} {url}: gave up after {attempts} attempts: {reason}")]
+    Exhausted {
+        /// Service name.
+        service: &'static str,
+        /// The URL.
+        url: String,
+        /// Attempts made.
+        attempts: u32,
+        /// The last reason.
+        reason: String,
+    },
+    /// The run is stopping (an abort was requested).
+    #[error("stopped before {url} could be requested")]
+    Stopped {
+        /// The URL that was not requested.
+        url: String,
+    },
+}
+
+impl HttpError {
+    /// Whether a later run may succeed where this one failed (the failure
+    /// was transient, or the run was stopped).
+    pub fn is_transient(&self) -> bool {
+        !matches!(self, HttpError::Permanent { .. })
+    }
+}
+
+/// A response with its body read completely.
+#[derive(Debug, Clone)]
+pub struct Response {
+    /// HTTP status.
+    pub status: u16,
+    /// The whole body (decompressed).
+    pub body: Vec<u8>,
+    /// `Retry-After` in seconds, when the server sent one.
+    pub retry_after_s: Option<f64>,
+}
+
+/// Retry and timing settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RetryPolicy {
+    /// Attempts in all, the first included.
+    pub max_attempts: u32,
+    /// Backoff before the second attempt; doubles each time.
+    pub base_delay: Duration,
+    /// Backoff cap.
+    pub max_delay: Duration,
+    /// Timeout of one whole request (connect to last body byte).
+    pub timeout: Duration,
+}
+
+impl Default for RetryPolicy {
+    fn default() -> Self {
+        RetryPolicy {
+            max_attempts: 6,
+            base_delay: Duration::from_millis(500),
+            max_delay: Duration::from_secs(60),
+            timeout: Duration::from_secs(120),
+        }
+    }
+}
+
+/// A token bucket: `rate` requests per second, bursts of `burst`.
+struct Bucket {
+    rate: f64,
+    burst: f64,
+    state: Mutex<(f64, Instant)>,
+}
+
+impl Bucket {
+    fn new(rate: f64, burst: f64) -> Bucket {
+        let burst = burst.max(1.0);
+        Bucket {
+            rate,
+            burst,
+            state: Mutex::new((burst, Instant::now())),
+        }
+    }
+
+    /// Blocks until a token is available, then takes it.
+    fn acquire(&self, stop: &AtomicBool) -> bool {
+        if !(self.rate.is_finite() && self.rate > 0.0) {
+            return true; // unlimited
+        }
+        loop {
+            if stop.load(Ordering::Relaxed) {
+                return false;
+            }
+            let wait = {
+                let mut s = self.state.lock().unwrap_or_else(|p| p.into_inner());
+                let now = Instant::now();
+                let refill = now.duration_since(s.1).as_secs_f64() * self.rate;
+                s.0 = (s.0 + refill).min(self.burst);
+                s.1 = now;
+                if s.0 >= 1.0 {
+                    s.0 -= 1.0;
+                    return true;
+                }
+                (1.0 - s.0) / self.rate
+            };
+            std::thread::sleep(Duration::from_secs_f64(wait.min(0.25)));
+        }
+    }
+}
+
+/// A counting semaphore (the global cap on requests in flight).
+struct Semaphore {
+    free: Mutex<usize>,
+    cv: Condvar,
+}
+
+impl Semaphore {
+    fn acquire(&self) -> SemaphoreGuard<'_> {
+        let mut n = self.free.lock().unwrap_or_else(|p| p.into_inner());
+        while *n == 0 {
+            n = self.cv.wait(n).unwrap_or_else(|p| p.into_inner());
+        }
+        *n -= 1;
+        SemaphoreGuard(self)
+    }
+}
+
+struct SemaphoreGuard<'a>(&'a Semaphore);
+
+impl Drop for SemaphoreGuard<'_> {
+    fn drop(&mut self) {
+        *self.0.free.lock().unwrap_or_else(|p| p.into_inner()) += 1;
+        self.0.cv.notify_one();
+    }
+}
+
+/// SplitMix64: a tiny seeded generator for backoff jitter, so two runs with
+/// the same seed wait the same amounts (no dependency for ten lines).
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next_f64(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Scrubs secrets from text before it is printed or written.
+#[derive(Clone, Default)]
+pub struct Redactor {
+    secrets: Vec<String>,
+}
+
+impl Redactor {
+    /// A redactor for these secrets (empty ones are ignored).
+    pub fn new(secrets: impl IntoIterator<Item = String>) -> Redactor {
+        Redactor {
+            secrets: secrets.into_iter().filter(|s| s.len() >= 4).collect(),
+        }
+    }
+
+    /// `text` with every secret replaced by `…redacted`.
+    pub fn apply(&self, text: &str) -> String {
+        let mut out = text.to_owned();
+        for s in &self.secrets {
+            if out.contains(s.as_str()) {
+                out = out.replace(s.as_str(), "…redacted");
+            }
+        }
+        out
+    }
+}
+
+impl std::fmt::Debug for Redactor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Redactor({} secrets)", self.secrets.len())
+    }
+}
+
+/// Client settings.
+#[derive(Debug, Clone)]
+pub struct ClientOptions {
+    /// `User-Agent` of every request (Nominatim's policy requires one that
+    /// identifies the application).
+    pub user_agent: String,
+    /// Requests in flight at once, all services together.
+    pub concurrency: usize,
+    /// Requests per second per service (missing: unlimited).
+    pub rates: BTreeMap<Service, f64>,
+    /// Retries and timeout.
+    pub retry: RetryPolicy,
+    /// Seed of the jitter.
+    pub seed: u64,
+    /// Largest body accepted, bytes.
+    pub max_body: u64,
+}
+
+impl Default for ClientOptions {
+    fn default() -> Self {
+        ClientOptions {
+            user_agent: concat!(
+                "mapit/",
+                env!("CARGO_PKG_VERSION"),
+                " (+https://github.com/mapit-project/mapit)"
+            )
+            .to_owned(),
+            concurrency: 8,
+            rates: BTreeMap::new(),
+            retry: RetryPolicy::default(),
+            seed: 0,
+            max_body: 1 << 30,
+        }
+    }
+}
+
+/// Requests made to one service.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ServiceCounts {
+    /// Requests sent (each attempt counts).
+    pub requests: u64,
+    /// Attempts that were retried.
+    pub retries: u64,
+    /// Requests whose final outcome was a failure.
+    pub failures: u64,
+}
+
+#[derive(Default)]
+struct Counters {
+    requests: AtomicU64,
+    retries: AtomicU64,
+    failures: AtomicU64,
+}
+
+/// The engine's HTTP client; share it by reference across worker threads.
+pub struct Client {
+    agent: ureq::Agent,
+    buckets: Vec<Bucket>,
+    counters: Vec<Counters>,
+    slots: Semaphore,
+    rng: Mutex<SplitMix>,
+    options: ClientOptions,
+    stop: Arc<AtomicBool>,
+}
+
+/// A request method and body.
+#[derive(Debug, Clone, Copy)]
+pub enum Method<'a> {
+    /// `GET`.
+    Get,
+    /// `POST` of a form-encoded body.
+    PostForm(&'a [u8]),
+}
+
+impl Client {
+    /// A client with `options`; `stop` makes waiting requests give up.
+    pub fn new(options: ClientOptions, stop: Arc<AtomicBool>) -> Client {
+        let crypto = Arc::new(rustls::crypto::ring::default_provider());
+        let tls = ureq::tls::TlsConfig::builder()
+            .provider(ureq::tls::TlsProvider::Rustls)
+            .unversioned_rustls_crypto_provider(crypto)
+            .build();
+        let agent = ureq::Agent::config_builder()
+            .tls_config(tls)
+            .http_status_as_error(false)
+            .user_agent(options.user_agent.as_str())
+            .timeout_global(Some(options.retry.timeout))
+            .build()
+            .new_agent();
+        let buckets = Service::ALL
+            .iter()
+            .map(|s| match options.rates.get(s) {
+                Some(&r) => Bucket::new(r, r.max(1.0)),
+                None => Bucket::new(f64::INFINITY, 1.0),
+            })
+            .collect();
+        Client {
+            agent,
+            buckets,
+            counters: Service::ALL.iter().map(|_| Counters::default()).collect(),
+            slots: Semaphore {
+                free: Mutex::new(options.concurrency.max(1)),
+                cv: Condvar::new(),
+            },
+            rng: Mutex::new(SplitMix(options.seed)),
+            options,
+            stop,
+        }
+    }
+
+    /// Requests so far, per service.
+    pub fn counts(&self) -> BTreeMap<Service, ServiceCounts> {
+        Service::ALL
+            .iter()
+            .map(|&s| {
+                let c = &self.counters[s.index()];
+                (
+                    s,
+                    ServiceCounts {
+                        requests: c.requests.load(Ordering::Relaxed),
+                        retries: c.retries.load(Ordering::Relaxed),
+                        failures: c.failures.load(Ordering::Relaxed),
+                    },
+                )
+            })
+            .collect()
+    }
+
+    /// Total requests sent, all services.
+    pub fn total_requests(&self) -> u64 {
+        self.counters
+            .iter()
+            .map(|c| c.requests.load(Ordering::Relaxed))
+            .sum()
+    }
+
+    /// `GET url` with `headers`, retried as `classify` says.
+    pub fn get(
+        &self,
+        service: Service,
+        url: &str,
+        headers: &[(String, String)],
+        classify: &dyn Fn(&Response) -> Verdict,
+    ) -> Result<Response, HttpError> {
+        self.request(service, Method::Get, url, headers, classify)
+    }
+
+    /// One request with retries.
+    pub fn request(
+        &self,
+        service: Service,
+        method: Method<'_>,
+        url: &str,
+        headers: &[(String, String)],
+        classify: &dyn Fn(&Response) -> Verdict,
+    ) -> Result<Response, HttpError> {
+        let policy = self.options.retry;
+        let counters = &self.counters[service.index()];
+        let mut attempt = 0u32;
+        loop {
+            attempt += 1;
+            if self.stop.load(Ordering::Relaxed) {
+                return Err(HttpError::Stopped { url: url.into() });
+            }
+            if !self.buckets[service.index()].acquire(&self.stop) {
+                return Err(HttpError::Stopped { url: url.into() });
+            }
+            let outcome = {
+                let _slot = self.slots.acquire();
+                counters.requests.fetch_add(1, Ordering::Relaxed);
+                self.send(method, url, headers)
+            };
+            let (reason, retry_after) = match outcome {
+                Ok(resp) => match classify(&resp) {
+                    Verdict::Accept => return Ok(resp),
+                    Verdict::Retry(r) => (format!("HTTP {}: {r}", resp.status), resp.retry_after_s),
+                    Verdict::Fail(r) => {
+                        counters.failures.fetch_add(1, Ordering::Relaxed);
+                        return Err(HttpError::Permanent {
+                            service: service.name(),
+                            url: url.into(),
+                            reason: format!("HTTP {}: {r}", resp.status),
+                            status: Some(resp.status),
+                        });
+                    }
+                },
+                Err(TransportError::Retryable(r)) => (r, None),
+                Err(TransportError::Permanent(r)) => {
+                    counters.failures.fetch_add(1, Ordering::Relaxed);
+                    return Err(HttpError::Permanent {
+                        service: service.name(),
+                        url: url.into(),
+                        reason: r,
+                        status: None,
+                    });
+                }
+            };
+            if attempt >= policy.max_attempts {
+                counters.failures.fetch_add(1, Ordering::Relaxed);
+                return Err(HttpError::Exhausted {
+                    service: service.name(),
+                    url: url.into(),
+                    attempts: attempt,
+                    reason,
+                });
+            }
+            counters.retries.fetch_add(1, Ordering::Relaxed);
+            let delay = self.backoff(attempt, retry_after);
+            self.sleep(delay);
+        }
+    }
+
+    /// Full jitter on an exponential ceiling, at least the server's
+    /// `Retry-After` (capped by `max_delay`).
+    fn backoff(&self, attempt: u32, retry_after_s: Option<f64>) -> Duration {
+        let p = self.options.retry;
+        let ceiling = p
+            .base_delay
+            .as_secs_f64()
+            .mul_add(2f64.powi(attempt.saturating_sub(1).min(30) as i32), 0.0)
+            .min(p.max_delay.as_secs_f64());
+        let u = self.rng.lock().unwrap_or_else(|e| e.into_inner()).next_f64();
+        // Half fixed, half random: never hammer at once, never all in step.
+        let d = ceiling * (0.5 + 0.5 * u);
+        let d = d.max(retry_after_s.unwrap_or(0.0).min(p.max_delay.as_secs_f64()));
+        Duration::from_secs_f64(d)
+    }
+
+    fn sleep(&self, d: Duration) {
+        let end = Instant::now() + d;
+        while !self.stop.load(Ordering::Relaxed) {
+            let now = Instant::now();
+            if now >= end {
+                break;
+            }
+            std::thread::sleep((end - now).min(Duration::from_millis(100)));
+        }
+    }
+
+    fn send(
+        &self,
+        method: Method<'_>,
+        url: &str,
+        headers: &[(String, String)],
+    ) -> Result<Response, TransportError> {
+        let result = match method {
+            Method::Get => {
+                let mut r = self.agent.get(url);
+                for (k, v) in headers {
+                    r = r.header(k.as_str(), v.as_str());
+                }
+                r.call()
+            }
+            Method::PostForm(body) => {
+                let mut r = self
+                    .agent
+                    .post(url)
+                    .header("Content-Type", "application/x-www-form-urlencoded");
+                for (k, v) in headers {
+                    r = r.header(k.as_str(), v.as_str());
+                }
+                r.send(body)
+            }
+        };
+        let resp = result.map_err(TransportError::from_ureq)?;
+        let status = resp.status().as_u16();
+        let retry_after_s = resp
+            .headers()
+            .get("retry-after")
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| v.trim().parse::<f64>().ok())
+            .filter(|v| v.is_finite() && *v >= 0.0);
+        let body = resp
+            .into_body()
+            .with_config()
+            .limit(self.options.max_body)
+            .read_to_vec()
+            .map_err(TransportError::from_ureq)?;
+        Ok(Response {
+            status,
+            body,
+            retry_after_s,
+        })
+    }
+}
+
+enum TransportError {
+    Retryable(String),
+    Permanent(String),
+}
+
+impl TransportError {
+    fn from_ureq(e: ureq::Error) -> TransportError {
+        use ureq::Error as E;
+        match e {
+            // A bad URL or an oversized body will not get better.
+            E::BadUri(_) | E::BodyExceedsLimit(_) | E::InvalidProxyUrl | E::TooManyRedirects => {
+                TransportError::Permanent(e.to_string())
+            }
+            // Timeouts, resets, truncated bodies, DNS hiccups, TLS
+            // handshakes cut short: all worth another try.
+            other => TransportError::Retryable(other.to_string()),
+        }
+    }
+}
+
+/// The classifier for services that speak plain HTTP (Nominatim, Overpass,
+/// the CDN): 2xx is data, 408/425/429/5xx are retried, other statuses fail.
+pub fn classify_plain(r: &Response) -> Verdict {
+    match r.status {
+        200..=299 => Verdict::Accept,
+        408 | 425 | 429 | 500..=599 => Verdict::Retry(snippet(&r.body)),
+        _ => Verdict::Fail(snippet(&r.body)),
+    }
+}
+
+/// The classifier for Mapillary (tiles and Graph): errors are read with
+/// [`mapit_mapillary::graph::classify_error`], so `"is_transient": true`,
+/// code 4, 429 and 5xx are retried and a bad token or a missing image is not.
+pub fn classify_mapillary(r: &Response) -> Verdict {
+    let error_object = r.body.first() == Some(&b'{')
+        && serde_json::from_slice::<serde_json::Value>(&r.body)
+            .ok()
+            .and_then(|v| v.get("error").map(|e| e.is_object()))
+            .unwrap_or(false);
+    if (200..300).contains(&r.status) && !error_object {
+        return Verdict::Accept;
+    }
+    let e = mapit_mapillary::graph::classify_error(r.status, &r.body);
+    if e.is_retryable() {
+        Verdict::Retry(e.to_string())
+    } else {
+        Verdict::Fail(e.to_string())
+    }
+}
+
+/// The first 200 characters of a body, for messages.
+pub fn snippet(body: &[u8]) -> String {
+    let t = String::from_utf8_lossy(body);
+    let t = t.trim();
+    if t.is_empty() {
+        "empty body".into()
+    } else {
+        t.chars().take(200).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn jitter_is_seeded_and_bounded() {
+        let stop = Arc::new(AtomicBool::new(false));
+        let opts = ClientOptions {
+            seed: 7,
+            ..ClientOptions::default()
+        };
+        let a = Client::new(opts.clone(), stop.clone());
+        let b = Client::new(opts, stop);
+        for attempt in 1..8 {
+            let (da, db) = (a.backoff(attempt, None), b.backoff(attempt, None));
+            assert_eq!(da, db);
+            let ceiling = (0.5 * 2f64.powi(attempt as i32 - 1)).min(60.0);
+            assert!(da.as_secs_f64() >= ceiling / 2.0 && da.as_secs_f64() <= ceiling);
+        }
+        assert!(a.backoff(1, Some(3.0)) >= Duration::from_secs(3));
+    }
+
+    #[test]
+    fn classifiers() {
+        let r = |status, body: &str| Response {
+            status,
+            body: body.as_bytes().to_vec(),
+            retry_after_s: None,
+        };
+        assert_eq!(classify_plain(&r(200, "x")), Verdict::Accept);
+        assert!(matches!(classify_plain(&r(503, "")), Verdict::Retry(_)));
+        assert!(matches!(classify_plain(&r(404, "")), Verdict::Fail(_)));
+        let transient = r#"{"error":{"message":"Application request limit reached","type":"MLYApiException","is_transient":true,"code":4}}"#;
+        assert!(matches!(
+            classify_mapillary(&r(429, transient)),
+            Verdict::Retry(_)
+        ));
+        let token = r#"{"error":{"message":"Invalid OAuth access token","type":"OAuthException","code":190}}"#;
+        assert!(matches!(classify_mapillary(&r(401, token)), Verdict::Fail(_)));
+        assert!(matches!(
+            classify_mapillary(&r(200, r#"{"error":{"message":"x","code":100}}"#)),
+            Verdict::Fail(_)
+        ));
+        assert_eq!(classify_mapillary(&r(200, r#"{"data":[]}"#)), Verdict::Accept);
+    }
+
+    #[test]
+    fn redactor() {
+        let r = Redactor::new(["MLY|123|secret".to_string(), String::new()]);
+        assert_eq!(r.apply("token MLY|123|secret here"), "token …redacted here");
+    }
+}

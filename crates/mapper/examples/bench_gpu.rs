@@ -1,0 +1,161 @@
+//! Times the wgpu backend on the full-size ViT-B/14 model at 512×512 with
+//! the same random weights as `bench_cpu`, and checks it against the CPU
+//! backend on that run (the issue's bound for the full fp32 model: max
+//! |Δ logit| ≤ 5e-5 and max |Δ probability| ≤ 1e-4).
+//!
+//! ```text
+//! cargo run --release -p mapit-mapper --features wgpu --example bench_gpu -- [--runs N] [--no-cpu]
+//! ```
+//!
+//! Exits with status 1 when the GPU and CPU results disagree beyond the
+//! bound, 2 when no adapter is found. On a machine without a GPU, a software
+//! Vulkan driver works (slowly): `apt-get install -y mesa-vulkan-drivers`.
+
+use std::time::Instant;
+
+use mapit_mapper::wgpu::{request_device, GpuBackend};
+use mapit_mapper::{CpuBackend, MapperConfig, ModelCamera, Prediction, Tensor};
+
+#[path = "common/random_weights.rs"]
+mod random_weights;
+use random_weights::{random_weights, Rng};
+
+fn max_diff(a: &Tensor, b: &Tensor) -> f32 {
+    a.data()
+        .iter()
+        .zip(b.data())
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0f32, f32::max)
+}
+
+fn max_abs(a: &Tensor) -> f32 {
+    a.data().iter().map(|v| v.abs()).fold(0.0f32, f32::max)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let runs = args
+        .iter()
+        .position(|a| a == "--runs")
+        .and_then(|i| args.get(i + 1)?.parse().ok())
+        .unwrap_or(1);
+    let with_cpu = !args.iter().any(|a| a == "--no-cpu");
+
+    let (device, queue, info) = match pollster::block_on(request_device()) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(2);
+        }
+    };
+    println!(
+        "adapter: {} ({:?}, {:?}, driver {} {})",
+        info.name, info.backend, info.device_type, info.driver, info.driver_info
+    );
+
+    let t = Instant::now();
+    let weights = random_weights(&MapperConfig::vit_b14());
+    println!(
+        "random ViT-B/14 weights in {:.2} s",
+        t.elapsed().as_secs_f64()
+    );
+    let t = Instant::now();
+    let gpu = match pollster::block_on(GpuBackend::new(&weights, device, queue)) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(2);
+        }
+    };
+    println!(
+        "uploaded weights and compiled kernels in {:.2} s",
+        t.elapsed().as_secs_f64()
+    );
+
+    let mut rng = Rng(42);
+    let image = Tensor::new(
+        vec![3, 512, 512],
+        (0..3 * 512 * 512).map(|_| rng.next()).collect(),
+    )
+    .expect("sized");
+    let camera = ModelCamera {
+        width: 512,
+        height: 512,
+        fx: 400.0,
+        fy: 400.0,
+        cx: 255.5,
+        cy: 255.5,
+    };
+
+    let mut times = Vec::new();
+    let mut last: Option<Prediction> = None;
+    for i in 0..=runs {
+        let t = Instant::now();
+        let p = match pollster::block_on(gpu.forward(&image, &camera)) {
+            Ok(p) => p,
+            Err(e) => {
+                eprintln!("GPU forward failed: {e}");
+                std::process::exit(1);
+            }
+        };
+        let dt = t.elapsed().as_secs_f64();
+        if i > 0 {
+            times.push(dt);
+        }
+        println!(
+            "{} {dt:.3} s",
+            if i == 0 {
+                "warm-up (incl. kernel JIT)"
+            } else {
+                "run"
+            }
+        );
+        last = Some(p);
+    }
+    let min = times.iter().copied().fold(f64::INFINITY, f64::min);
+    let mean = times.iter().sum::<f64>() / times.len().max(1) as f64;
+    println!(
+        "mapit GPU ({}), ViT-B 512x512: min {min:.3} s, mean {mean:.3} s over {runs} runs",
+        info.name
+    );
+
+    let (Some(g), true) = (last, with_cpu) else {
+        return;
+    };
+    let t = Instant::now();
+    let cpu = CpuBackend::new(&weights);
+    let c = cpu.forward(&image, &camera).expect("valid input");
+    println!(
+        "CPU reference run ({} threads) in {:.2} s",
+        mapit_mapper::ops::par::threads(),
+        t.elapsed().as_secs_f64()
+    );
+    for (name, a, b) in [
+        ("image_features", &g.image_features, &c.image_features),
+        ("scale_logits", &g.scale_logits, &c.scale_logits),
+        ("polar_features", &g.polar_features, &c.polar_features),
+        ("bev_features", &g.bev_features, &c.bev_features),
+        ("logits", &g.logits, &c.logits),
+        ("probabilities", &g.probabilities, &c.probabilities),
+    ] {
+        println!(
+            "{name:>16}: max |GPU − CPU| = {:.3e} (max |CPU| = {:.3e})",
+            max_diff(a, b),
+            max_abs(b)
+        );
+    }
+    let (dl, dp) = (
+        max_diff(&g.logits, &c.logits),
+        max_diff(&g.probabilities, &c.probabilities),
+    );
+    let frustum = g.valid.iter().zip(&c.valid).filter(|(a, b)| a != b).count();
+    println!("frustum mismatches: {frustum}");
+    if dl <= 5e-5 && dp <= 1e-4 && frustum == 0 {
+        println!("PASS: max |Δ logit| {dl:.2e} ≤ 5e-5, max |Δ probability| {dp:.2e} ≤ 1e-4");
+    } else {
+        println!(
+            "FAIL: max |Δ logit| {dl:.2e} (bound 5e-5), max |Δ probability| {dp:.2e} (bound 1e-4)"
+        );
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,60 @@
+//! Helpers shared by the integration tests: temp files and the python3 +
+//! pyarrow + pandas oracle.
+//!
+//! The interop tests are the real check of this crate (its own reader could
+//! share a misreading of the format with its writer), so where pyarrow is
+//! missing they skip loudly, and under `CI` they fail instead of skipping.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::process::Command;
+use std::sync::OnceLock;
+
+/// The pip line CI needs for these tests.
+pub const PIP: &str = "python3 -m pip install pyarrow pandas";
+
+/// A fresh path under Cargo's per-target temp dir.
+pub fn tmp_path(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("mapit-table");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// Whether python3 with pyarrow and pandas is available. Prints a notice
+/// and returns false when it is not; panics instead when `CI` is set.
+pub fn have_pyarrow() -> bool {
+    static HAVE: OnceLock<bool> = OnceLock::new();
+    let have = *HAVE.get_or_init(|| {
+        Command::new("python3")
+            .args(["-c", "import pyarrow, pandas"])
+            .output()
+            .map(|o| o.status.success())
+            .unwrap_or(false)
+    });
+    if !have {
+        if std::env::var_os("CI").is_some() {
+            panic!("python3 with pyarrow and pandas is required under CI: {PIP}");
+        }
+        eprintln!("NOTICE: skipping pyarrow interop test; install with `{PIP}`");
+    }
+    have
+}
+
+/// Runs `script` with `python3 -c`, passing `args` as `sys.argv[1:]`;
+/// panics with its output if it fails, returns its stdout otherwise.
+pub fn python(script: &str, args: &[&std::path::Path]) -> String {
+    let out = Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .args(args)
+        .output()
+        .expect("run python3");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    if !out.status.success() {
+        panic!(
+            "python check failed\n--- stdout\n{stdout}\n--- stderr\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    stdout
+}
