@@ -15,6 +15,7 @@ mod fsio;
 mod image_io;
 mod poses;
 mod predict;
+mod stats_cmd;
 mod weights_cmd;
 
 /// Bird's-eye-view map data from OpenStreetMap and street photos.
@@ -41,6 +42,8 @@ enum Command {
     Predict(predict::PredictArgs),
     /// Per-class IoU of predictions against a dataset's masks.
     Eval(eval::EvalArgs),
+    /// Dataset statistics: the paper's Table 1 row, yields, class frequencies.
+    Stats(stats_cmd::StatsArgs),
     /// Convert or inspect model weights.
     #[command(subcommand)]
     Weights(weights_cmd::WeightsCmd),
@@ -123,6 +126,7 @@ fn main() -> ExitCode {
         Command::Demo(args) => demo::run(args, v),
         Command::Predict(args) => predict::run(args, v),
         Command::Eval(args) => eval::run(args, v),
+        Command::Stats(args) => stats_cmd::run(args, v),
         Command::Weights(cmd) => weights_cmd::run(cmd, v),
         Command::Fixtures(cmd) => serve_fixtures(cmd),
         Command::Style { name } => print_style(&name),
