@@ -47,6 +47,8 @@ impl MiaCanvas {
         let ne = utm::inverse(zone, [e + h, n + h]);
         let (left, bottom, right, top) = (sw.lon, sw.lat, ne.lon, ne.lat);
         let lat_c = (top + bottom) / 2.0;
+        // MapMachine's zoom makes one canvas pixel 0.5 m of a sphere whose
+        // circumference is MM_EQUATOR, at the box's central latitude.
         let ratio = MM_EQUATOR * lat_c.to_radians().cos() / (0.5 * 360.0);
         let merc = |lat: f64| {
             (std::f64::consts::FRAC_PI_4 + lat.to_radians() / 2.0)
@@ -91,27 +93,7 @@ impl Placement {
     /// MIA's placement for a camera at `p` looking `heading` degrees
     /// clockwise from north, with the city's UTM `zone`.
     pub fn mia(p: LatLon, heading: f64, zone: UtmZone) -> Placement {
-        let [e, n] = utm::forward(zone, p);
-        let h = MIA_HALF_EXTENT_M;
-        let sw = utm::inverse(zone, [e - h, n - h]);
-        let ne = utm::inverse(zone, [e + h, n + h]);
-        let (left, bottom, right, top) = (sw.lon, sw.lat, ne.lon, ne.lat);
-        let lat_c = (top + bottom) / 2.0;
-        // MapMachine's zoom makes one canvas pixel 0.5 m of a sphere whose
-        // circumference is MM_EQUATOR, at the box's central latitude.
-        let ratio = MM_EQUATOR * lat_c.to_radians().cos() / (0.5 * 360.0);
-        let merc = |lat: f64| {
-            (std::f64::consts::FRAC_PI_4 + lat.to_radians() / 2.0)
-                .tan()
-                .ln()
-                .to_degrees()
-        };
-        let w = (ratio * (right - left)).trunc();
-        let hh = (ratio * (merc(top) - merc(bottom))).trunc();
-        let cam = [
-            ratio * (p.lon - left),
-            hh - ratio * (merc(p.lat) - merc(bottom)),
-        ];
+        let MiaCanvas { width: w, height: hh, camera: cam, lat_c } = MiaCanvas::new(p, zone);
         let pivot = [w / 2.0, hh / 2.0];
         let (s, c) = (-heading).to_radians().sin_cos();
         let d = [cam[0] - pivot[0], cam[1] - pivot[1]];

@@ -1,27 +1,10 @@
 //! `mapit bev` end to end: real fixtures in, files numpy can read out.
 
+mod common;
+use common::{fixtures, mapit, tmp};
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn fixtures() -> PathBuf {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures");
-    assert!(p.is_dir(), "fixtures not found at {}", p.display());
-    p
-}
-
-fn mapit(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_mapit"))
-        .args(args)
-        .output()
-        .expect("run mapit")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mapit-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 fn write_poses(dir: &Path, json: &str) -> PathBuf {
     let p = dir.join("poses.json");

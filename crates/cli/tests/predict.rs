@@ -1,27 +1,15 @@
 //! `mapit predict`, `mapit weights` and `mapit eval` end to end, against the
 //! PyTorch reference's golden files (tests/mapper_reference/).
 
+mod common;
+use common::{mapit, tmp};
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn golden(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../mapper/tests/golden")
         .join(name)
-}
-
-fn mapit(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_mapit"))
-        .args(args)
-        .output()
-        .expect("run mapit")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mapit-predict-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 fn npy(path: &Path) -> mapit_core::npy::Array {
@@ -54,7 +42,7 @@ fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
 
 #[test]
 fn predict_matches_the_pytorch_reference_end_to_end() {
-    let dir = tmp("e2e");
+    let dir = tmp("predict-e2e");
     let photo = reference_photo(&dir);
     let out = dir.join("out");
     // Camera and angles as the reference used them (golden/meta.json).
@@ -99,7 +87,7 @@ fn predict_matches_the_pytorch_reference_end_to_end() {
 
 #[test]
 fn weights_convert_round_trips_and_eval_scores_a_perfect_prediction() {
-    let dir = tmp("conv");
+    let dir = tmp("predict-conv");
     let st = dir.join("w.safetensors");
     let r = mapit(&[
         "weights",
@@ -182,7 +170,7 @@ fn weights_convert_round_trips_and_eval_scores_a_perfect_prediction() {
 
 #[test]
 fn predict_reads_a_real_jpeg_and_rejects_what_does_not_decode() {
-    let dir = tmp("jpeg");
+    let dir = tmp("predict-jpeg");
     let photo = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../../shared/fixtures/images/lund/05.jpg");
     let out = dir.join("out");

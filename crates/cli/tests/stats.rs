@@ -1,17 +1,12 @@
 //! `mapit stats` on a small hand-made dataset in MIA's layout, checked
 //! against values computed independently here.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+use common::{mapit, tmp};
+
+use std::path::Path;
 
 use mapit_core::npy::{encode, Dtype};
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mapit-stats-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 /// Haversine distance on a sphere of the mean Earth radius (an independent,
 /// slightly different model than the tool's ellipsoid: fine at 0.5 %).
@@ -51,7 +46,7 @@ fn write_sample(dir: &Path, id: &str, road_cols: usize) {
 
 #[test]
 fn table_one_row_and_class_frequencies() {
-    let ds = tmp("ds");
+    let ds = tmp("stats-ds");
     let place = ds.join("lund");
     // Three images: a and b 100 m apart (overlapping discs of 112 m), c far away.
     let a = (55.6982, 13.1945);
@@ -70,10 +65,7 @@ fn table_one_row_and_class_frequencies() {
         "cameras": {"1_undistorted": cam, "2_undistorted": cam, "3_undistorted": cam, "4_undistorted": cam}}});
     std::fs::write(place.join("dump.json"), dump.to_string()).unwrap();
 
-    let out = Command::new(env!("CARGO_BIN_EXE_mapit"))
-        .args(["stats", ds.to_str().unwrap()])
-        .output()
-        .unwrap();
+    let out = mapit(&["stats", ds.to_str().unwrap()]);
     assert!(
         out.status.success(),
         "{}",
