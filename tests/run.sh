@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The whole test suite, exactly as CI runs it (.ci/run calls this script).
-# On a fresh machine with only the Rust toolchain and Python it installs what
-# it needs first: the wasm32 target, and NumPy, pandas and pyarrow (used to
-# check that the .npy and .parquet files load as MIA's Python code loads
-# them).
+# On a fresh machine with only the Rust toolchain, Python and Node it installs
+# what it needs first: the wasm32 target; NumPy, pandas and pyarrow (to check
+# that the .npy and .parquet files load as MIA's Python code loads them); and
+# Mesa's software Vulkan driver (lavapipe), on which the wgpu backend's tests
+# run when the machine has no GPU.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -14,10 +15,23 @@ if ! python3 -c "import numpy, pandas, pyarrow" 2>/dev/null; then
   python3 -m pip install --quiet --disable-pip-version-check numpy pandas pyarrow
 fi
 
+if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ]; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq mesa-vulkan-drivers >/dev/null
+  else
+    echo "warning: no lavapipe; install mesa-vulkan-drivers to run the GPU tests" >&2
+  fi
+fi
+# The GPU tests fail instead of skipping when they find no adapter.
+if ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
+  export MAPIT_REQUIRE_GPU=1
+fi
+
 # The sans-I/O crates must build for the browser.
 cargo build --locked --target wasm32-unknown-unknown \
   -p mapit-core -p mapit-osm -p mapit-bev -p mapit-mapillary -p mapit-table
 cargo build --locked --target wasm32-unknown-unknown -p mapit-mapper --no-default-features
+cargo build --locked --target wasm32-unknown-unknown -p mapit-mapper --no-default-features --features wgpu
 
 cargo test --locked --workspace --all-targets
 cargo test --locked --workspace --doc

@@ -2,13 +2,15 @@
 //!
 //! Each subcommand lives in its own module and owns its I/O; the libraries
 //! it calls (`mapit-osm`, `mapit-bev`, `mapit-core`) never touch the file
-//! system or the network.
+//! system or the network. `curate` hands its I/O to `mapit-engine`, the
+//! one library that does.
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
 mod bev_cmd;
+mod curate_cmd;
 mod demo;
 mod eval;
 mod fsio;
@@ -36,6 +38,9 @@ struct Cli {
 enum Command {
     /// Render BEV semantic masks and visibility masks for poses over OSM data.
     Bev(bev_cmd::BevArgs),
+    /// Turn a list of places into a MIA-compatible FPV/BEV dataset
+    /// (Nominatim, Mapillary, Overpass; resumable, see docs/curate.md).
+    Curate(curate_cmd::CurateArgs),
     /// Render previews for sample poses over the bundled Helsinki extract.
     Demo(demo::DemoArgs),
     /// Predict a BEV map from one photo with MIA's Mapper model.
@@ -123,6 +128,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Bev(args) => bev_cmd::run(args, v),
+        Command::Curate(args) => curate_cmd::run(args, v),
         Command::Demo(args) => demo::run(args, v),
         Command::Predict(args) => predict::run(args, v),
         Command::Eval(args) => eval::run(args, v),

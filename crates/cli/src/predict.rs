@@ -3,7 +3,9 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{bail, Context, Result};
+#[cfg(not(feature = "wgpu"))]
+use anyhow::bail;
+use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use mapit_core::npy::{self, Dtype};
 use mapit_mapper::{preprocess, Camera, CpuBackend, Gravity, PreprocessOptions, Tensor, Weights};
@@ -71,14 +73,54 @@ fn parse_camera(s: &str) -> Result<[f64; 4], String> {
     }
 }
 
+/// The model on the chosen backend.
+enum Model {
+    Cpu(Box<CpuBackend>),
+    #[cfg(feature = "wgpu")]
+    Gpu(Box<mapit_mapper::wgpu::GpuBackend>),
+}
+
+impl Model {
+    fn new(weights: &Weights, backend: Backend) -> Result<Model> {
+        match backend {
+            Backend::Cpu => Ok(Model::Cpu(Box::new(CpuBackend::new(weights)))),
+            #[cfg(feature = "wgpu")]
+            Backend::Wgpu => {
+                let gpu = pollster::block_on(mapit_mapper::wgpu::GpuBackend::from_default_adapter(
+                    weights,
+                ))
+                .context("cannot start the wgpu backend")?;
+                Ok(Model::Gpu(Box::new(gpu)))
+            }
+            #[cfg(not(feature = "wgpu"))]
+            Backend::Wgpu => {
+                bail!("this build of mapit has no wgpu backend (build with --features wgpu)")
+            }
+        }
+    }
+
+    fn predict(&self, input: &mapit_mapper::Preprocessed) -> Result<mapit_mapper::Prediction> {
+        match self {
+            Model::Cpu(m) => Ok(m.predict(input)?),
+            #[cfg(feature = "wgpu")]
+            Model::Gpu(m) => Ok(pollster::block_on(m.predict(input))?),
+        }
+    }
+
+    fn describe(&self) -> String {
+        match self {
+            Model::Cpu(_) => format!("cpu, {} threads", rayon::current_num_threads()),
+            #[cfg(feature = "wgpu")]
+            Model::Gpu(m) => format!("wgpu, {}", m.adapter_info().name),
+        }
+    }
+}
+
 fn tensor_npy(t: &Tensor) -> Vec<u8> {
     npy::encode_f32(t.shape(), t.data())
 }
 
 pub fn run(args: PredictArgs, v: Verbosity) -> Result<bool> {
-    if args.backend == Backend::Wgpu {
-        bail!("this build of mapit has no wgpu backend yet; use --backend cpu");
-    }
     let stem = args
         .image
         .file_stem()
@@ -96,7 +138,7 @@ pub fn run(args: PredictArgs, v: Verbosity) -> Result<bool> {
     let weights =
         Weights::from_bytes(&bytes).with_context(|| format!("{}", args.weights.display()))?;
     drop(bytes);
-    let model = CpuBackend::new(&weights);
+    let model = Model::new(&weights, args.backend)?;
     let t_load = t0.elapsed();
     let img = image_io::decode(&args.image)?;
     let [fx, fy, cx, cy] = args.camera;
@@ -122,6 +164,7 @@ pub fn run(args: PredictArgs, v: Verbosity) -> Result<bool> {
     let p = model
         .predict(&input)
         .with_context(|| format!("running the model on {}", args.image.display()))?;
+    let backend = model.describe();
     let t_forward = t1.elapsed();
 
     fsio::create_dir(&args.out)?;
@@ -142,11 +185,10 @@ pub fn run(args: PredictArgs, v: Verbosity) -> Result<bool> {
     }
     if !v.quiet {
         eprintln!(
-            "{}: weights {:.2} s, forward {:.2} s (cpu, {} threads) → {}",
+            "{}: weights {:.2} s, forward {:.2} s ({backend}) → {}",
             args.image.display(),
             t_load.as_secs_f64(),
             t_forward.as_secs_f64(),
-            rayon::current_num_threads(),
             out("prob.npy").display()
         );
     }

@@ -231,3 +231,46 @@ fn predict_reads_a_real_jpeg_and_rejects_what_does_not_decode() {
     assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("fx,fy,cx,cy"));
 }
+
+/// The GPU backend through the CLI gives the reference's answer too. With
+/// no GPU adapter it is skipped, unless MAPIT_REQUIRE_GPU=1 (as in CI,
+/// which installs Mesa's lavapipe software adapter).
+#[cfg(feature = "wgpu")]
+#[test]
+fn predict_on_wgpu_matches_the_reference() {
+    let dir = tmp("predict-gpu");
+    let photo = reference_photo(&dir);
+    let out = dir.join("out");
+    let r = mapit(&[
+        "predict",
+        "--weights",
+        golden("weights.safetensors").to_str().unwrap(),
+        "--image",
+        photo.to_str().unwrap(),
+        "--camera",
+        "217.77777777777777,217.77777777777777,112,84",
+        "--roll",
+        "3",
+        "--pitch",
+        "-4",
+        "--resize",
+        "160",
+        "--backend",
+        "wgpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    if !r.status.success()
+        && err.contains("adapter")
+        && std::env::var_os("MAPIT_REQUIRE_GPU").is_none()
+    {
+        eprintln!("no GPU adapter: skipped (set MAPIT_REQUIRE_GPU=1 to require one): {err}");
+        return;
+    }
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("wgpu"), "{err}");
+    let prob = npy(&out.join("lund01_prob.npy")).to_f32().unwrap();
+    let d = max_abs_diff(&prob, &npy(&golden("probabilities.npy")).to_f32().unwrap());
+    assert!(d <= 1e-4, "max |Δp| = {d}");
+}

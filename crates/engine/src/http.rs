@@ -71,6 +71,8 @@ pub enum Verdict {
     Retry(String),
     /// Give up; the text says why.
     Fail(String),
+    /// Give up, and nothing else will work either (a rejected token).
+    Fatal(String),
 }
 
 /// Why a request produced no usable response.
@@ -100,6 +102,16 @@ pub enum HttpError {
         /// The last reason.
         reason: String,
     },
+    /// The service refused the credentials: stop the whole run.
+    #[error("{service} {url}: {reason}")]
+    Fatal {
+        /// Service name.
+        service: &'static str,
+        /// The URL.
+        url: String,
+        /// Why.
+        reason: String,
+    },
     /// The run is stopping (an abort was requested).
     #[error("stopped before {url} could be requested")]
     Stopped {
@@ -112,7 +124,7 @@ impl HttpError {
     /// Whether a later run may succeed where this one failed (the failure
     /// was transient, or the run was stopped).
     pub fn is_transient(&self) -> bool {
-        !matches!(self, HttpError::Permanent { .. })
+        !matches!(self, HttpError::Permanent { .. } | HttpError::Fatal { .. })
     }
 }
 
@@ -330,6 +342,7 @@ pub struct Client {
     rng: Mutex<SplitMix>,
     options: ClientOptions,
     stop: Arc<AtomicBool>,
+    fatal: Mutex<Option<HttpError>>,
 }
 
 /// A request method and body.
@@ -344,6 +357,10 @@ pub enum Method<'a> {
 impl Client {
     /// A client with `options`; `stop` makes waiting requests give up.
     pub fn new(options: ClientOptions, stop: Arc<AtomicBool>) -> Client {
+        // ring, not aws-lc-rs (which needs cmake to build). rustls marks
+        // ring's provider deprecated only for lacking post-quantum key
+        // exchange, which none of these services require.
+        #[allow(deprecated)]
         let crypto = Arc::new(rustls::crypto::ring::default_provider());
         let tls = ureq::tls::TlsConfig::builder()
             .provider(ureq::tls::TlsProvider::Rustls)
@@ -374,7 +391,13 @@ impl Client {
             rng: Mutex::new(SplitMix(options.seed)),
             options,
             stop,
+            fatal: Mutex::new(None),
         }
+    }
+
+    /// The first fatal error (a rejected token), which stopped the run.
+    pub fn fatal(&self) -> Option<HttpError> {
+        self.fatal.lock().unwrap_or_else(|p| p.into_inner()).clone()
     }
 
     /// Requests so far, per service.
@@ -443,6 +466,21 @@ impl Client {
                 Ok(resp) => match classify(&resp) {
                     Verdict::Accept => return Ok(resp),
                     Verdict::Retry(r) => (format!("HTTP {}: {r}", resp.status), resp.retry_after_s),
+                    Verdict::Fatal(r) => {
+                        counters.failures.fetch_add(1, Ordering::Relaxed);
+                        let e = HttpError::Fatal {
+                            service: service.name(),
+                            url: url.into(),
+                            reason: format!("HTTP {}: {r}", resp.status),
+                        };
+                        // Nothing else can succeed: stop the other workers.
+                        self.fatal
+                            .lock()
+                            .unwrap_or_else(|p| p.into_inner())
+                            .get_or_insert_with(|| e.clone());
+                        self.stop.store(true, Ordering::SeqCst);
+                        return Err(e);
+                    }
                     Verdict::Fail(r) => {
                         counters.failures.fetch_add(1, Ordering::Relaxed);
                         return Err(HttpError::Permanent {
@@ -596,7 +634,9 @@ pub fn classify_mapillary(r: &Response) -> Verdict {
         return Verdict::Accept;
     }
     let e = mapit_mapillary::graph::classify_error(r.status, &r.body);
-    if e.is_retryable() {
+    if e.kind == mapit_mapillary::graph::ErrorKind::InvalidToken {
+        Verdict::Fatal(e.to_string())
+    } else if e.is_retryable() {
         Verdict::Retry(e.to_string())
     } else {
         Verdict::Fail(e.to_string())
@@ -652,7 +692,7 @@ mod tests {
             Verdict::Retry(_)
         ));
         let token = r#"{"error":{"message":"Invalid OAuth access token","type":"OAuthException","code":190}}"#;
-        assert!(matches!(classify_mapillary(&r(401, token)), Verdict::Fail(_)));
+        assert!(matches!(classify_mapillary(&r(401, token)), Verdict::Fatal(_)));
         assert!(matches!(
             classify_mapillary(&r(200, r#"{"error":{"message":"x","code":100}}"#)),
             Verdict::Fail(_)

@@ -1,1 +1,414 @@
-//! placeholder
+//! The I/O half of `mapit curate`: from a list of places to a MIA-compatible
+//! FPV/BEV dataset, resumable at any moment.
+//!
+//! `mapit-mapillary` knows the formats (tiles, Graph entities, filters,
+//! keyframes, cameras) and `mapit-bev` renders masks; neither touches the
+//! network or the disk. This crate does, under three rules:
+//!
+//! 1. **Every file is written atomically** ([`fsio::write_atomic`]), so a
+//!    run killed at any instant (`kill -9`) leaves only complete files, and
+//!    each stage treats "the output exists" as "done". Rerunning produces
+//!    the same dataset as an uninterrupted run: outputs are deterministic
+//!    (sorted ids, no timestamps) and checkpoints hold only raw answers.
+//! 2. **Every request goes through [`http::Client`]**: per-service rate
+//!    limits, one concurrency cap, retries with seeded backoff for what is
+//!    transient, none for what is not, and a counter per service, so each
+//!    run reports its requests per kept FPV/BEV pair.
+//! 3. **The token travels only in the `Authorization: OAuth` header.** It
+//!    is validated before any request ([`mapit_mapillary::request::Token`]),
+//!    never sent to the CDN, and [`http::Redactor`] scrubs it from every
+//!    message and file.
+//!
+//! # Stages
+//!
+//! [`Engine::run`] takes each place through the [`Stage`]s in order (see
+//! [`stages`]): places (Nominatim, boundary stored once), image points
+//! (z14 coverage tiles), metadata (batched `/images` searches over cells),
+//! filters (MIA's pipeline), keyframes (4 m, from metadata), images
+//! (download, undistort, 512 px), BEV (Overpass per z14 tile, masks) and
+//! split (geographically disjoint train/val/test). Images dropped by an
+//! error are listed in each place's `failed.jsonl`.
+//!
+//! Progress goes to a [`Progress`] the caller provides (the CLI draws
+//! indicatif bars from it).
+#![warn(missing_docs)]
+
+pub mod config;
+pub mod fsio;
+pub mod http;
+pub mod stages;
+mod state;
+mod tables;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use mapit_mapillary::request::Token;
+
+pub use config::{Config, ConfigError};
+pub use fsio::FsError;
+pub use http::{HttpError, Service, ServiceCounts};
+pub use stages::Stage;
+pub use state::Failure;
+
+/// Why a run (or a place) could not go on.
+#[derive(Debug, thiserror::Error)]
+pub enum EngineError {
+    /// The configuration is unusable.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// A file could not be read or written.
+    #[error(transparent)]
+    Fs(#[from] FsError),
+    /// A request failed and the stage cannot do without it.
+    #[error(transparent)]
+    Http(#[from] HttpError),
+    /// A place could not be curated (its name is in the message).
+    #[error("place {place:?}: {message}")]
+    Place {
+        /// The place's name.
+        place: String,
+        /// What went wrong.
+        message: String,
+    },
+    /// A checkpoint or output on disk is not what this engine wrote.
+    #[error("{}: {message}", path.display())]
+    Data {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// Mapillary needs a token and none was given.
+    #[error("stage {0} needs a Mapillary token (--token-file or MAPILLARY_TOKEN)")]
+    NoToken(&'static str),
+    /// The run was stopped before it finished (an abort was requested).
+    #[error("the run was stopped before it finished")]
+    Aborted,
+}
+
+impl EngineError {
+    /// Whether the whole run must stop (not just the current place).
+    pub fn is_fatal(&self) -> bool {
+        matches!(
+            self,
+            EngineError::Aborted
+                | EngineError::NoToken(_)
+                | EngineError::Config(_)
+                | EngineError::Http(HttpError::Fatal { .. } | HttpError::Stopped { .. })
+        )
+    }
+}
+
+/// Where progress and messages go.
+pub trait Progress: Send + Sync {
+    /// A stage of a place starts with `total` items (0 when unknown).
+    fn begin(&self, place: &str, stage: Stage, total: u64);
+    /// `n` more items of the current stage are done.
+    fn advance(&self, n: u64);
+    /// The current stage ended; `summary` is one line.
+    fn end(&self, summary: &str);
+    /// A message (a warning, the yield table); already redacted.
+    fn note(&self, message: &str);
+}
+
+/// A [`Progress`] that shows nothing.
+pub struct Silent;
+
+impl Progress for Silent {
+    fn begin(&self, _: &str, _: Stage, _: u64) {}
+    fn advance(&self, _: u64) {}
+    fn end(&self, _: &str) {}
+    fn note(&self, _: &str) {}
+}
+
+/// Options of one run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Stages to run (in stage order, whatever the order given).
+    pub stages: Vec<Stage>,
+    /// Stop (as if killed) once this many files have been written: how
+    /// tests check that a resumed run equals an uninterrupted one.
+    pub abort_after_writes: Option<u64>,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            stages: Stage::ALL.to_vec(),
+            abort_after_writes: None,
+        }
+    }
+}
+
+/// What one place ended with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlaceReport {
+    /// The place's name.
+    pub name: String,
+    /// Its folder.
+    pub dir: PathBuf,
+    /// FPV/BEV pairs in the dataset (images with both masks).
+    pub kept_pairs: usize,
+    /// Entries in `failed.jsonl`.
+    pub failed: usize,
+    /// One line per stage run.
+    pub summaries: Vec<String>,
+    /// Why the place stopped early, if it did.
+    pub error: Option<String>,
+}
+
+/// What a run ended with.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    /// Per place, in config order.
+    pub places: Vec<PlaceReport>,
+    /// Requests this run made, per service.
+    pub requests: BTreeMap<Service, ServiceCounts>,
+}
+
+impl RunReport {
+    /// Requests this run made, all services.
+    pub fn total_requests(&self) -> u64 {
+        self.requests.values().map(|c| c.requests).sum()
+    }
+
+    /// FPV/BEV pairs in the datasets, all places.
+    pub fn kept_pairs(&self) -> usize {
+        self.places.iter().map(|p| p.kept_pairs).sum()
+    }
+
+    /// This run's requests per kept pair (`None` without any pair).
+    pub fn requests_per_pair(&self) -> Option<f64> {
+        let k = self.kept_pairs();
+        (k > 0).then(|| self.total_requests() as f64 / k as f64)
+    }
+
+    /// Whether every place finished and nothing failed.
+    pub fn all_ok(&self) -> bool {
+        self.places.iter().all(|p| p.error.is_none() && p.failed == 0)
+    }
+
+    /// The one-line request summary printed at the end of every run.
+    pub fn request_line(&self) -> String {
+        let per = |s: Service| self.requests.get(&s).map_or(0, |c| c.requests);
+        let ratio = self
+            .requests_per_pair()
+            .map_or("n/a (no pair)".to_owned(), |r| format!("{r:.3}"));
+        format!(
+            "requests: {} (nominatim {}, tiles {}, graph {}, cdn {}, overpass {}) for {} kept FPV/BEV pairs: {} requests per pair",
+            self.total_requests(),
+            per(Service::Nominatim),
+            per(Service::Tiles),
+            per(Service::Graph),
+            per(Service::Cdn),
+            per(Service::Overpass),
+            self.kept_pairs(),
+            ratio
+        )
+    }
+}
+
+/// Shared by every stage of a run: settings, the client, the write
+/// counter that implements `abort_after_writes`, and the redactor.
+pub(crate) struct Ctx<'a> {
+    pub(crate) config: &'a Config,
+    pub(crate) token: Option<&'a Token>,
+    pub(crate) client: &'a http::Client,
+    pub(crate) progress: &'a dyn Progress,
+    pub(crate) redactor: &'a http::Redactor,
+    pub(crate) stop: &'a AtomicBool,
+    writes: &'a AtomicU64,
+    abort_after: Option<u64>,
+}
+
+impl Ctx<'_> {
+    /// Writes a file atomically, counting it; once the abort threshold is
+    /// reached every further write fails with [`EngineError::Aborted`].
+    /// A file that already holds exactly these bytes is left alone (and not
+    /// counted): stages that rebuild a summary file on every run then cost
+    /// no writes, so each resumed run makes progress.
+    pub(crate) fn write(&self, path: &Path, bytes: &[u8]) -> Result<(), EngineError> {
+        self.write_parts(path, &[bytes])
+    }
+
+    /// [`Ctx::write`] of several parts.
+    pub(crate) fn write_parts(&self, path: &Path, parts: &[&[u8]]) -> Result<(), EngineError> {
+        if self.stop.load(Ordering::Relaxed) {
+            return Err(EngineError::Aborted);
+        }
+        let len: usize = parts.iter().map(|p| p.len()).sum();
+        if std::fs::metadata(path).is_ok_and(|m| m.len() == len as u64) {
+            if let Ok(existing) = std::fs::read(path) {
+                let mut off = 0;
+                let same = parts.iter().all(|p| {
+                    let ok = existing.get(off..off + p.len()) == Some(*p);
+                    off += p.len();
+                    ok
+                });
+                if same {
+                    return Ok(());
+                }
+            }
+        }
+        let n = self.writes.fetch_add(1, Ordering::SeqCst);
+        if self.abort_after.is_some_and(|max| n >= max) {
+            self.stop.store(true, Ordering::SeqCst);
+            return Err(EngineError::Aborted);
+        }
+        fsio::write_atomic_parts(path, parts)?;
+        Ok(())
+    }
+
+    /// The token, or an error naming the stage that needs it.
+    pub(crate) fn token(&self, stage: &'static str) -> Result<&Token, EngineError> {
+        self.token.ok_or(EngineError::NoToken(stage))
+    }
+
+    /// Whether the run is stopping.
+    pub(crate) fn stopped(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+
+    /// A redacted note.
+    pub(crate) fn note(&self, message: &str) {
+        self.progress.note(&self.redactor.apply(message));
+    }
+
+    /// The Mapillary endpoints of the config.
+    pub(crate) fn endpoints(&self) -> mapit_mapillary::request::Endpoints {
+        mapit_mapillary::request::Endpoints {
+            graph: self.config.services.graph.clone(),
+            tiles: self.config.services.tiles.clone(),
+        }
+    }
+}
+
+/// A configured engine, ready to run.
+pub struct Engine {
+    config: Config,
+    out: PathBuf,
+    token: Option<Token>,
+    stop: Arc<AtomicBool>,
+}
+
+impl Engine {
+    /// An engine writing under `out`. The token (already validated: a
+    /// malformed one never gets this far) is needed by the Mapillary stages.
+    pub fn new(config: Config, out: PathBuf, token: Option<Token>) -> Result<Engine, EngineError> {
+        config.validate()?;
+        // Load the pipeline now, so a broken filter file fails before any request.
+        config.pipeline()?;
+        Ok(Engine {
+            config,
+            out,
+            token,
+            stop: Arc::new(AtomicBool::new(false)),
+        })
+    }
+
+    /// A flag that stops the run when set (a Ctrl-C handler can set it).
+    pub fn stop_flag(&self) -> Arc<AtomicBool> {
+        self.stop.clone()
+    }
+
+    /// The output folder.
+    pub fn out(&self) -> &Path {
+        &self.out
+    }
+
+    /// Runs the stages over every place. A place that fails is reported
+    /// and the next one runs; a fatal error (a rejected token, an abort)
+    /// ends the run with `Err`.
+    pub fn run(&self, options: &RunOptions, progress: &dyn Progress) -> Result<RunReport, EngineError> {
+        let l = &self.config.limits;
+        let client_options = http::ClientOptions {
+            user_agent: self
+                .config
+                .user_agent
+                .clone()
+                .unwrap_or_else(|| http::ClientOptions::default().user_agent),
+            concurrency: l.concurrency,
+            rates: l.rates.clone(),
+            retry: http::RetryPolicy {
+                max_attempts: l.max_attempts,
+                base_delay: Duration::from_millis(l.backoff_base_ms),
+                max_delay: Duration::from_millis(l.backoff_max_ms),
+                timeout: Duration::from_secs_f64(l.timeout_s),
+            },
+            seed: l.seed,
+            max_body: 1 << 30,
+        };
+        let client = http::Client::new(client_options, self.stop.clone());
+        let redactor = http::Redactor::new(self.token.iter().map(|t| t.expose().to_owned()));
+        let writes = AtomicU64::new(0);
+        let ctx = Ctx {
+            config: &self.config,
+            token: self.token.as_ref(),
+            client: &client,
+            progress,
+            redactor: &redactor,
+            stop: &self.stop,
+            writes: &writes,
+            abort_after: options.abort_after_writes,
+        };
+        let mut stages: Vec<Stage> = options
+            .stages
+            .iter()
+            .copied()
+            .filter(|s| !self.config.disabled_stages.contains(s))
+            .collect();
+        stages.sort();
+        stages.dedup();
+        // Refuse before the first request, not halfway through the run.
+        if self.token.is_none() {
+            if let Some(s) = stages
+                .iter()
+                .find(|s| matches!(s, Stage::Points | Stage::Metadata | Stage::Images))
+            {
+                return Err(EngineError::NoToken(s.name()));
+            }
+        }
+        fsio::create_dir(&self.out)?;
+        let mut places = Vec::new();
+        for spec in &self.config.places {
+            let report = stages::run_place(&ctx, &self.out, spec, &stages);
+            match report {
+                Ok(r) => places.push(r),
+                Err((r, e)) if !e.is_fatal() => places.push(r),
+                Err((_, e)) => {
+                    // Workers stopped by a rejected token report "stopped";
+                    // the token error is the one to show.
+                    let e = client.fatal().map_or(e, EngineError::Http);
+                    return Err(redact_error(e, &redactor));
+                }
+            }
+        }
+        if stages.contains(&Stage::Split) {
+            stages::split::write_combined(&ctx, &self.out, &self.config.places)
+                .map_err(|e| redact_error(e, &redactor))?;
+        }
+        Ok(RunReport {
+            places,
+            requests: client.counts(),
+        })
+    }
+}
+
+/// An error whose text cannot hold the token (it is rebuilt as a
+/// [`EngineError::Place`]-like message where it did).
+fn redact_error(e: EngineError, r: &http::Redactor) -> EngineError {
+    let text = e.to_string();
+    let clean = r.apply(&text);
+    if clean == text {
+        e
+    } else {
+        EngineError::Place {
+            place: String::new(),
+            message: clean,
+        }
+    }
+}

@@ -36,9 +36,9 @@ fn device() -> Option<(api::Device, api::Queue)> {
             }
             Err(e) => {
                 if std::env::var("MAPIT_REQUIRE_GPU").as_deref() == Ok("1") {
-                    panic!("MAPIT_REQUIRE_GPU=1 but {e}\nInstall a software Vulkan driver: {INSTALL_HINT}");
+                    panic!("MAPIT_REQUIRE_GPU=1 but {e}\nA software Vulkan driver is enough: {INSTALL_HINT}");
                 }
-                eprintln!("skipping GPU tests: {e} (set MAPIT_REQUIRE_GPU=1 to fail instead; {INSTALL_HINT})");
+                eprintln!("skipping GPU tests: {e}\n(set MAPIT_REQUIRE_GPU=1 to make this a failure)");
                 None
             }
         })
@@ -84,6 +84,12 @@ fn max_abs(v: &[f32]) -> f32 {
     v.iter().map(|x| x.abs()).fold(0.0f32, f32::max)
 }
 
+/// Both backends sum `k` f32 products in different orders; their rounding
+/// errors grow like √k ulps of the result's magnitude.
+fn dot_tolerance(k: usize, want: &[f32]) -> f32 {
+    2.0 * f32::EPSILON * (k as f32).sqrt() * max_abs(want).max(1.0)
+}
+
 fn cpu_linear(a: &[f32], m: usize, k: usize, w: &[f32], n: usize, bias: &[f32]) -> Vec<f32> {
     let mut c = vec![0.0f32; m * n];
     gemm(
@@ -122,11 +128,7 @@ fn matmul_matches_cpu_on_odd_sizes() {
             "matmul {m}×{kk}×{n}: max |Δ| = {d:.2e} (max |ref| {:.2})",
             max_abs(&want)
         );
-        // A few ulps of the largest output: both sum in f32, in different orders.
-        assert!(
-            d <= 16.0 * f32::EPSILON * max_abs(&want).max(1.0),
-            "{m}×{kk}×{n}: {d}"
-        );
+        assert!(d <= dot_tolerance(kk, &want), "{m}×{kk}×{n}: {d}");
     }
 }
 
@@ -251,7 +253,8 @@ fn attention_matches_cpu_across_chunks() {
         let got = pollster::block_on(kern.attention(&qkv, n, heads)).unwrap();
         let d = max_diff(&got, &want);
         eprintln!("attention {label}: max |Δ| = {d:.2e}");
-        assert!(d <= 2e-6, "{label}: {d}");
+        // Outputs are convex combinations of v (|v| < 2), over n keys.
+        assert!(d <= dot_tolerance(n, &want), "{label}: {d}");
     }
 }
 
@@ -298,11 +301,12 @@ fn conv_matches_cpu() {
         assert_eq!((oh, ow), (wh, ww));
         let d = max_diff(&got, &want);
         eprintln!("conv {k}×{k} s{stride} p{pad}: max |Δ| = {d:.2e}");
-        assert!(d <= 2e-6, "conv {k} s{stride}: {d}");
+        let tol = dot_tolerance(k * k * cin, &want);
+        assert!(d <= tol, "conv {k} s{stride}: {d}");
         // Fused ReLU.
         let (got, _, _) = pollster::block_on(kern.conv2d(&x, (h, w), &spec, true)).unwrap();
         let relu: Vec<f32> = want.iter().map(|v| v.max(0.0)).collect();
-        assert!(max_diff(&got, &relu) <= 2e-6);
+        assert!(max_diff(&got, &relu) <= tol);
     }
 }
 
@@ -365,7 +369,7 @@ fn patch_embed_matches_cpu() {
     let want = cpu_linear(&patches, hp * wp, 3 * p * p, &weight, n, &bias);
     let d = max_diff(&got, &want);
     eprintln!("patch embed: max |Δ| = {d:.2e}");
-    assert!(d <= 2e-6, "{d}");
+    assert!(d <= dot_tolerance(3 * p * p, &want), "{d}");
 }
 
 /// The reduced golden model end to end: PyTorch goldens and the CPU backend.

@@ -1,5 +1,5 @@
 //! The WebGPU backend: the whole Mapper forward pass as WGSL compute
-//! kernels through [wgpu](::wgpu), natively (Vulkan, Metal, DX12) and in
+//! kernels through the `wgpu` crate (re-exported as [`api`]), natively (Vulkan, Metal, DX12) and in
 //! the browser (`wasm32-unknown-unknown` + WebGPU).
 //!
 //! # Pieces

@@ -1,0 +1,215 @@
+//! `mapit curate` as a user runs it, against the stand-in: a malformed
+//! token stops everything before any request, a run killed with SIGKILL at
+//! random moments and restarted ends with the same files as one that was
+//! never interrupted, the datasets load with pandas/numpy as MIA reads
+//! them, and the token appears in no output.
+
+mod common;
+use common::{fixtures, tmp};
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::Duration;
+
+use mapit_standin::{Options, StandIn};
+
+const TOKEN: &str = "MLY|777000777|cliT0kenSecretPart0123456789";
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// A TOML config for the stand-in's place, with quick retries.
+fn config(dir: &Path) -> PathBuf {
+    write(
+        dir,
+        "curate.toml",
+        r#"
+filter_pipeline = "mia_rural"
+[[places]]
+name = "Grand Junction"
+[limits]
+backoff_base_ms = 5
+backoff_max_ms = 50
+rates = { nominatim = 1000.0, overpass = 1000.0 }
+[split]
+block_m = 60.0
+buffer_m = 0.0
+"#,
+    )
+}
+
+fn curate_cmd(s: &StandIn, config: &Path, out: &Path, token_file: &Path) -> Command {
+    let u = s.urls();
+    let mut c = Command::new(env!("CARGO_BIN_EXE_mapit"));
+    c.arg("curate")
+        .arg("--config")
+        .arg(config)
+        .arg("--out")
+        .arg(out)
+        .arg("--token-file")
+        .arg(token_file)
+        .args(["--nominatim-url", &u.nominatim])
+        .args(["--mapillary-tiles-url", &u.tiles])
+        .args(["--mapillary-graph-url", &u.graph])
+        .args(["--overpass-url", &u.overpass])
+        .args(["--concurrency", "1"])
+        .env_remove("MAPILLARY_TOKEN");
+    c
+}
+
+fn tree(root: &Path) -> BTreeMap<String, Vec<u8>> {
+    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                let rel = p.strip_prefix(root).unwrap().to_string_lossy().into_owned();
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(root, root, &mut out);
+    out
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn a_malformed_token_is_rejected_before_any_request() {
+    let s = StandIn::start(Options::new(fixtures())).unwrap();
+    let dir = tmp("curate-badtoken");
+    let cfg = config(&dir);
+    for bad in ["mapillary_key\n", "MLY|12 34|pasted with a space", ""] {
+        let token = write(&dir, "token", bad);
+        let o = curate_cmd(&s, &cfg, &dir.join("out"), &token)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        let t = text(&o);
+        assert!(t.contains("token"), "{t}");
+        assert!(
+            !t.contains("pasted with a space") && !t.contains("mapillary_key"),
+            "{t}"
+        );
+    }
+    assert!(s.counts().values().all(|&n| n == 0), "{:?}", s.counts());
+    assert!(!dir.join("out").exists());
+}
+
+#[test]
+fn killed_runs_resume_to_the_same_dataset() {
+    let s = StandIn::start(Options::new(fixtures())).unwrap();
+    let dir = tmp("curate-kill");
+    let cfg = config(&dir);
+    let token = write(&dir, "token", &format!("{TOKEN}\n"));
+
+    let reference = dir.join("reference");
+    let o = curate_cmd(&s, &cfg, &reference, &token).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let line = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(line.contains("requests per pair"), "{line}");
+    assert!(!text(&o).contains("cliT0kenSecretPart"), "token printed");
+
+    // Kill at pseudo-random moments, later each time, until a run finishes.
+    let out = dir.join("killed");
+    let mut seed = 0x2545_F491_4F6C_DD1Du64;
+    let mut kills = 0;
+    for attempt in 0..40 {
+        let mut child = curate_cmd(&s, &cfg, &out, &token)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        let ms = 40 + attempt * 60 + seed % 150;
+        std::thread::sleep(Duration::from_millis(ms));
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        kills += 1;
+    }
+    assert!(kills > 0, "the run finished before the first kill");
+    eprintln!("killed {kills} times");
+    // One last, uninterrupted run finishes whatever is left.
+    let o = curate_cmd(&s, &cfg, &out, &token).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+
+    let (a, b) = (tree(&reference), tree(&out));
+    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
+    for (k, v) in &a {
+        assert!(v == &b[k], "{k} differs after {kills} kills");
+    }
+    for (k, v) in &b {
+        assert!(
+            !String::from_utf8_lossy(v).contains("cliT0kenSecretPart"),
+            "token in {k}"
+        );
+    }
+    pandas_check(&reference.join("grand_junction"));
+}
+
+/// Reads the dataset as MIA's Python does (pandas, numpy, strict JSON),
+/// when pandas is installed (CI installs it).
+fn pandas_check(place: &Path) {
+    let script = format!(
+        r#"
+import json, numpy as np, pandas as pd, os
+d = "{place}"
+def strict(s):
+    raise ValueError("non-standard JSON constant " + s)
+dump = json.load(open(d + "/dump.json"), parse_constant=strict)
+views = [v for seq in dump.values() for v in seq["views"]]
+meta = pd.read_parquet(d + "/image_metadata_filtered_processed.parquet")
+assert sorted(meta["id"]) == sorted(v.split("_")[0] for v in views), (list(meta["id"]), views)
+assert meta["computed_geometry.lat"].notna().all()
+assert list(meta["computed_rotation"].iloc[0]) and len(meta["computed_rotation"].iloc[0]) == 3
+pts = pd.read_parquet(d + "/image_points.parquet")
+assert "geometry.long" in pts.columns
+allm = pd.read_parquet(d + "/image_metadata.parquet")
+assert len(allm) >= len(meta)
+for v in views:
+    i = v.split("_")[0]
+    m = np.load(d + "/semantic_masks/" + i + ".npy")
+    f = np.load(d + "/flood_fill/" + i + ".npy")
+    assert m.shape == (224, 224, 9) and m.dtype == np.bool_
+    assert f.shape == (224, 224) and f.dtype == np.uint8
+    assert os.path.exists(d + "/images/" + v + ".jpg")
+split = json.load(open(d + "/split.json"))
+ids = [i for s in split.values() for l in s.values() for i in l]
+assert sorted(str(i) for i in ids) == sorted(v.split("_")[0] for v in views)
+print("pandas ok")
+"#,
+        place = place.display()
+    );
+    let r = Command::new("python3").args(["-c", &script]).output();
+    match r {
+        Ok(o) if o.status.success() => {
+            assert!(String::from_utf8_lossy(&o.stdout).contains("pandas ok"))
+        }
+        Ok(o)
+            if String::from_utf8_lossy(&o.stderr).contains("No module named")
+                && std::env::var_os("CI").is_none() =>
+        {
+            eprintln!("pandas not installed: skipped the pandas check (CI runs it)")
+        }
+        Ok(o) => panic!("pandas check failed: {}", text(&o)),
+        Err(e) if std::env::var_os("CI").is_none() => eprintln!("no python3: {e}"),
+        Err(e) => panic!("no python3: {e}"),
+    }
+}

@@ -1,0 +1,247 @@
+//! Stage 7: OSM once per z14 tile, and the BEV masks of every kept image.
+//!
+//! MIA asked Overpass once per image (a 0.001°-rounded box, so the cache
+//! rarely hit), cached whatever started with `<?xml` — runtime-error
+//! answers included, which then failed forever — and used `/api/map`, whose
+//! relations lack members outside the box (§7.1, §7.6, §7.7 of the BEV
+//! spec). Here each z14 tile holding kept images is fetched once, with a
+//! margin (`bev.margin_m`, default 120 m: the mask's 79 m half diagonal
+//! plus the widest stroke) so images near its edge see everything; by
+//! default through `/interpreter` with a query that completes every
+//! multipolygon's member ways. An answer is cached (`osm_cache/14_x_y.osm`)
+//! only once it parses, and an Overpass runtime-error remark is an error
+//! (retried), never data.
+//!
+//! Masks come from `mapit_bev::BevRenderer` with the configured style
+//! (`mapit` by default, `mia-2024` selectable): `semantic_masks/<id>.npy`
+//! (bool 224×224×9) and `flood_fill/<id>.npy` (uint8 224×224), as MIA's
+//! Mapper loader reads them.
+
+use std::collections::BTreeMap;
+
+use mapit_bev::{visibility_mask, BevRenderer, Scratch, Style};
+use mapit_core::mask::{MASK_SIZE, NUM_CLASSES};
+use mapit_core::npy::{self, Dtype};
+use mapit_core::{BevMask, Pose};
+use mapit_mapillary::tiles::{Bbox, Tile, COVERAGE_ZOOM};
+
+use super::images::{load_views, ViewRecord};
+use super::Stage;
+use crate::config::{OverpassMode, PlaceSpec};
+use crate::http::{classify_plain, Method, Response, Service, Verdict};
+use crate::state::{parallel_map, PlaceDir};
+use crate::{fsio, Ctx, EngineError};
+
+/// The Overpass QL for a box: everything in it, the member ways of the
+/// multipolygons it touches (complete rings), and the nodes of all ways.
+pub fn overpass_query(b: &Bbox) -> String {
+    let bb = format!("{:.7},{:.7},{:.7},{:.7}", b.south, b.west, b.north, b.east);
+    format!(
+        "[out:xml][timeout:180];\
+         nwr({bb})->.a;\
+         rel.a[type=multipolygon]->.m;\
+         (.a;way(r.m);)->.b;\
+         (.b;node(w.b););\
+         out body;"
+    )
+}
+
+fn form_encode(s: &str) -> String {
+    let mut out = String::new();
+    for b in s.bytes() {
+        if b.is_ascii_alphanumeric() || b"-_.~".contains(&b) {
+            out.push(b as char);
+        } else {
+            out.push_str(&format!("%{b:02X}"));
+        }
+    }
+    out
+}
+
+/// A tile's box grown by `margin_m` on every side.
+fn padded_bounds(t: Tile, margin_m: f64) -> Bbox {
+    let b = t.bounds();
+    let lat_c = (b.south + b.north) / 2.0;
+    let dlat = margin_m / 111_320.0;
+    let dlon = margin_m / (111_320.0 * lat_c.to_radians().cos().max(0.01));
+    Bbox {
+        west: (b.west - dlon).max(-180.0),
+        south: (b.south - dlat).max(-85.06),
+        east: (b.east + dlon).min(180.0),
+        north: (b.north + dlat).min(85.06),
+    }
+}
+
+/// Overpass answers are data only when they parse; a runtime-error remark
+/// (a timeout or memory limit on the server) is retried.
+fn classify_osm(r: &Response) -> Verdict {
+    match classify_plain(r) {
+        Verdict::Accept => match mapit_osm::read_any(&r.body) {
+            Ok(_) => Verdict::Accept,
+            Err(e) => Verdict::Retry(format!("Overpass answer is not usable OSM data: {e}")),
+        },
+        v => v,
+    }
+}
+
+fn load_osm(ctx: &Ctx<'_>, dir: &PlaceDir, tile: Tile) -> Result<mapit_osm::OsmData, EngineError> {
+    let path = dir
+        .path("osm_cache")
+        .join(format!("{}_{}_{}.osm", tile.z, tile.x, tile.y));
+    if let Some(bytes) = fsio::read_optional(&path)? {
+        if let Ok(d) = mapit_osm::read_any(&bytes) {
+            return Ok(d);
+        }
+    }
+    let b = padded_bounds(tile, ctx.config.bev.margin_m);
+    let base = ctx.config.services.overpass.trim_end_matches('/');
+    let resp = match ctx.config.bev.overpass_mode {
+        OverpassMode::Interpreter => {
+            let body = format!("data={}", form_encode(&overpass_query(&b)));
+            ctx.client.request(
+                Service::Overpass,
+                Method::PostForm(body.as_bytes()),
+                &format!("{base}/interpreter"),
+                &[],
+                &classify_osm,
+            )?
+        }
+        OverpassMode::Map => ctx.client.get(
+            Service::Overpass,
+            &format!("{base}/map?bbox={:.7},{:.7},{:.7},{:.7}", b.west, b.south, b.east, b.north),
+            &[],
+            &classify_osm,
+        )?,
+    };
+    let data = mapit_osm::read_any(&resp.body).map_err(|e| EngineError::Data {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    fsio::create_dir(&dir.path("osm_cache"))?;
+    ctx.write(&path, &resp.body)?;
+    Ok(data)
+}
+
+fn load_style(spec: &str) -> Result<Style, EngineError> {
+    let bad = |m: String| EngineError::Place {
+        place: String::new(),
+        message: format!("style {spec:?}: {m}"),
+    };
+    if spec.ends_with(".toml") || std::path::Path::new(spec).is_file() {
+        let text = std::fs::read_to_string(spec).map_err(|e| bad(e.to_string()))?;
+        Style::from_toml(&text).map_err(|e| bad(e.to_string()))
+    } else {
+        Style::builtin(spec).map_err(|e| bad(e.to_string()))
+    }
+}
+
+fn render_one(
+    ctx: &Ctx<'_>,
+    dir: &PlaceDir,
+    renderer: &BevRenderer,
+    v: &ViewRecord,
+    scratch: &mut Scratch,
+    mask: &mut BevMask,
+) -> Result<(), EngineError> {
+    let pose = Pose {
+        id: v.id.clone(),
+        lat: v.lat,
+        lon: v.lon,
+        heading: v.heading,
+    };
+    renderer
+        .render_into(&pose, scratch, mask)
+        .map_err(|e| EngineError::Place {
+            place: String::new(),
+            message: e.to_string(),
+        })?;
+    let vis = visibility_mask(mask, renderer.style().visibility_seed);
+    let sem_header = npy::header(Dtype::Bool, &[MASK_SIZE, MASK_SIZE, NUM_CLASSES]);
+    ctx.write_parts(&dir.semantic(&v.id), &[&sem_header, mask.as_bytes()])?;
+    let flood_header = npy::header(Dtype::U8, &[MASK_SIZE, MASK_SIZE]);
+    ctx.write_parts(&dir.flood(&v.id), &[&flood_header, &vis.data])?;
+    Ok(())
+}
+
+/// Runs stage 7; returns its summary line.
+pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<String, EngineError> {
+    let views: Vec<ViewRecord> = load_views(dir, spec)?.into_values().flatten().collect();
+    let style = load_style(&ctx.config.bev.style)?;
+    fsio::create_dir(&dir.path("semantic_masks"))?;
+    fsio::create_dir(&dir.path("flood_fill"))?;
+    let mut by_tile: BTreeMap<Tile, Vec<&ViewRecord>> = BTreeMap::new();
+    for v in &views {
+        match Tile::containing(v.lon, v.lat, COVERAGE_ZOOM) {
+            Ok(t) => by_tile.entry(t).or_default().push(v),
+            Err(e) => dir.record_failure(ctx, Stage::Bev, &v.id, &e.to_string(), false)?,
+        }
+    }
+    ctx.progress.begin(&spec.name, Stage::Bev, views.len() as u64);
+    let (mut rendered, mut already, mut failed, mut fetched_tiles) = (0, 0, 0, 0);
+    for (tile, vs) in &by_tile {
+        let todo: Vec<&ViewRecord> = vs
+            .iter()
+            .copied()
+            .filter(|v| !(dir.semantic(&v.id).exists() && dir.flood(&v.id).exists()))
+            .collect();
+        already += vs.len() - todo.len();
+        ctx.progress.advance((vs.len() - todo.len()) as u64);
+        if todo.is_empty() {
+            continue;
+        }
+        let data = match load_osm(ctx, dir, *tile) {
+            Ok(d) => d,
+            Err(e) if e.is_fatal() => return Err(e),
+            Err(e) => {
+                let transient = matches!(&e, EngineError::Http(h) if h.is_transient());
+                for v in &todo {
+                    failed += 1;
+                    dir.record_failure(ctx, Stage::Bev, &v.id, &format!("OSM of tile {}: {e}", tile.key()), transient)?;
+                }
+                ctx.progress.advance(todo.len() as u64);
+                continue;
+            }
+        };
+        fetched_tiles += 1;
+        let renderer = match BevRenderer::new(&data, style.clone(), None) {
+            Ok(r) => r,
+            Err(e) => {
+                for v in &todo {
+                    failed += 1;
+                    dir.record_failure(ctx, Stage::Bev, &v.id, &format!("OSM of tile {}: {e}", tile.key()), false)?;
+                }
+                ctx.progress.advance(todo.len() as u64);
+                continue;
+            }
+        };
+        drop(data);
+        let workers = ctx.config.limits.concurrency.min(std::thread::available_parallelism().map_or(1, |n| n.get()));
+        let results = parallel_map(&todo, workers, ctx.stop, |v| {
+            let mut scratch = Scratch::default();
+            let mut mask = BevMask::new();
+            let r = render_one(ctx, dir, &renderer, v, &mut scratch, &mut mask);
+            ctx.progress.advance(1);
+            r
+        });
+        for (v, r) in todo.iter().zip(results) {
+            match r {
+                None => return Err(EngineError::Aborted),
+                Some(Ok(())) => {
+                    rendered += 1;
+                    dir.clear_failure(Stage::Bev, &v.id)?;
+                }
+                Some(Err(e)) if e.is_fatal() => return Err(e),
+                Some(Err(e)) => {
+                    failed += 1;
+                    dir.record_failure(ctx, Stage::Bev, &v.id, &e.to_string(), false)?;
+                }
+            }
+        }
+    }
+    Ok(format!(
+        "bev: {} images in {} z14 tiles ({fetched_tiles} loaded): {rendered} rendered, {already} already there, {failed} failed (style {})",
+        views.len(),
+        by_tile.len(),
+        style.name
+    ))
+}

@@ -1,0 +1,79 @@
+//! Stage 4: MIA's filter pipeline over the metadata, with its yield table.
+//!
+//! The pipeline is MIA's YAML as it is (built-in `mia`/`mia_rural`, or a
+//! file). One stage is appended: `processing_fields_filter`, which drops
+//! the images that stages 5–6 cannot use (no SfM rotation, altitude,
+//! position or camera parameters) — in MIA one such image made its whole
+//! sequence fail (§2.4, §6.5). It shows as its own line in the table.
+//!
+//! Outputs: `image_metadata_filtered.parquet` (even when empty, as MIA),
+//! `cache/filtered.json` (for the next stages), and the yield table
+//! printed and saved as `filter_report.txt` and `filter_report.json`.
+
+use mapit_mapillary::filters::{Filter, FilterFn};
+use mapit_mapillary::graph::ImageEntity;
+use serde_json::json;
+
+use super::metadata::load_entities;
+use super::Stage;
+use crate::config::PlaceSpec;
+use crate::state::{read_json, to_json, PlaceDir};
+use crate::{tables, Ctx, EngineError};
+
+/// Runs stage 4; returns its summary line.
+pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<String, EngineError> {
+    let entities = load_entities(dir, spec)?;
+    ctx.progress.begin(&spec.name, Stage::Filter, entities.len() as u64);
+    let mut pipeline = ctx.config.pipeline()?;
+    if !pipeline
+        .filters
+        .iter()
+        .any(|f| f.function == FilterFn::ProcessingFields)
+    {
+        pipeline.filters.push(Filter {
+            function: FilterFn::ProcessingFields,
+            name: Some("mapit_processing_fields".into()),
+        });
+    }
+    let (kept, report) = pipeline.apply(&entities);
+    let filtered: Vec<ImageEntity> = kept.iter().map(|&i| entities[i].clone()).collect();
+    ctx.progress.advance(entities.len() as u64);
+    let text = format!("{report}\n");
+    ctx.note(&format!("{}: yield of the filter pipeline\n{}", spec.name, text.trim_end()));
+    let stages: Vec<_> = report
+        .stages
+        .iter()
+        .map(|s| json!({"filter": s.filter, "input": s.input, "kept": s.kept}))
+        .collect();
+    let json_report = json!({
+        "pipeline": report.pipeline,
+        "input": report.input,
+        "kept": report.kept,
+        "stopped_early": report.stopped_early,
+        "stages": stages,
+    });
+    ctx.write(&dir.path("filter_report.txt"), text.as_bytes())?;
+    ctx.write(&dir.path("filter_report.json"), &to_json(&json_report))?;
+    ctx.write(&dir.cache("filtered.json"), &to_json(&filtered))?;
+    let table = tables::image_metadata(&filtered, true).map_err(|e| EngineError::Data {
+        path: dir.path("image_metadata_filtered.parquet"),
+        message: e.to_string(),
+    })?;
+    ctx.write(&dir.path("image_metadata_filtered.parquet"), &table.to_parquet())?;
+    Ok(format!(
+        "filter: pipeline {:?} kept {}/{} images",
+        report.pipeline, report.kept, report.input
+    ))
+}
+
+/// The entities stage 4 kept.
+pub(crate) fn load_filtered(dir: &PlaceDir, spec: &PlaceSpec) -> Result<Vec<ImageEntity>, EngineError> {
+    let path = dir.cache("filtered.json");
+    if !path.exists() {
+        return Err(EngineError::Place {
+            place: spec.name.clone(),
+            message: "cache/filtered.json is missing: run stage 4 (filter) first".into(),
+        });
+    }
+    read_json(&path)
+}

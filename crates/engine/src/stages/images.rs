@@ -1,0 +1,319 @@
+//! Stage 6: the FPV images, and `dump.json`.
+//!
+//! Only keyframes are downloaded (`thumb_2048_url`, no token: the signed
+//! CDN URL needs none and must not receive it). A body is data only when it
+//! decodes as a JPEG; it is then undistorted and scaled exactly as MIA does
+//! (`mapit_mapillary::camera::undistort_and_scale`: OpenSfM's mapping,
+//! OpenCV's bilinear remap and area resize, longest side 512), encoded at
+//! quality 95 and written atomically as `images/<id>_undistorted.jpg`,
+//! followed by the image's pose record (`cache/views/<id>.json`). The pair
+//! is "done" when both exist, so a killed run redoes at most the images in
+//! flight, and a truncated file can never pass for an image (§6.17).
+//!
+//! An expired signed URL (HTTP 403) is refreshed once through the Graph API
+//! (§6.16). An image that cannot be had goes to `failed.jsonl` and, when
+//! the failure is permanent, out of the keyframe selection (stage 5 then
+//! picks the next image).
+//!
+//! [`write_dump`] assembles `dump.json` (OrienterNet's format, strict JSON:
+//! a missing altitude or compass is `null`, never a bare `NaN`, §6.8) and
+//! `image_metadata_filtered_processed.parquet` from the records, and removes
+//! images that are no longer keyframes.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use mapit_mapillary::camera::{undistort_and_scale, CameraModel, PinholeCamera, Pose, Rgb8Image};
+use mapit_mapillary::graph::{image_request, parse_image, ImageEntity, ImageField};
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
+
+use super::filter::load_filtered;
+use super::keyframes;
+use super::places::Boundary;
+use super::Stage;
+use crate::config::PlaceSpec;
+use crate::http::{classify_mapillary, classify_plain, HttpError, Response, Service, Verdict};
+use crate::state::{parallel_map, read_json, to_json, PlaceDir};
+use crate::{fsio, tables, Ctx, EngineError};
+
+/// What stage 6 stores per processed image.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub(crate) struct ViewRecord {
+    pub(crate) id: String,
+    pub(crate) sequence: String,
+    pub(crate) captured_at: Option<i64>,
+    /// SfM position, for the BEV stage.
+    pub(crate) lat: f64,
+    pub(crate) lon: f64,
+    /// Heading for the BEV mask: `computed_compass_angle` (as MIA's BEV
+    /// stage), else the yaw of the rotation.
+    pub(crate) heading: f64,
+    /// The `dump.json` view, without `index`.
+    pub(crate) view: Value,
+    /// The `dump.json` camera.
+    pub(crate) camera: PinholeCamera,
+}
+
+fn fail(reason: impl Into<String>) -> ImageError {
+    ImageError::Permanent(reason.into())
+}
+
+enum ImageError {
+    Permanent(String),
+    Http(HttpError),
+    Engine(EngineError),
+}
+
+impl From<EngineError> for ImageError {
+    fn from(e: EngineError) -> Self {
+        ImageError::Engine(e)
+    }
+}
+
+/// A JPEG body ends with EOI; one cut short is retried, not decoded.
+fn classify_jpeg(r: &Response) -> Verdict {
+    match classify_plain(r) {
+        Verdict::Accept if !r.body.starts_with(&[0xFF, 0xD8]) => {
+            Verdict::Retry("body is not a JPEG".into())
+        }
+        Verdict::Accept if !r.body.ends_with(&[0xFF, 0xD9]) => {
+            Verdict::Retry("JPEG is truncated (no end marker)".into())
+        }
+        v => v,
+    }
+}
+
+fn decode_jpeg(bytes: &[u8]) -> Result<Rgb8Image, String> {
+    use zune_core::colorspace::ColorSpace;
+    use zune_core::options::DecoderOptions;
+    let options = DecoderOptions::default().jpeg_set_out_colorspace(ColorSpace::RGB);
+    let mut d = zune_jpeg::JpegDecoder::new_with_options(bytes, options);
+    let data = d.decode().map_err(|e| format!("JPEG does not decode: {e:?}"))?;
+    let info = d.info().ok_or("JPEG has no header")?;
+    Rgb8Image::new(u32::from(info.width), u32::from(info.height), data).map_err(|e| e.to_string())
+}
+
+fn encode_jpeg(img: &Rgb8Image, quality: u8) -> Result<Vec<u8>, String> {
+    let (w, h) = (
+        u16::try_from(img.width).map_err(|_| "image too wide for JPEG")?,
+        u16::try_from(img.height).map_err(|_| "image too tall for JPEG")?,
+    );
+    let mut out = Vec::new();
+    jpeg_encoder::Encoder::new(&mut out, quality)
+        .encode(&img.data, w, h, jpeg_encoder::ColorType::Rgb)
+        .map_err(|e| format!("JPEG encoding failed: {e}"))?;
+    Ok(out)
+}
+
+/// Downloads a thumbnail, refreshing the signed URL once on 403.
+fn download(ctx: &Ctx<'_>, e: &ImageEntity) -> Result<Vec<u8>, ImageError> {
+    let url = e
+        .thumb_2048_url
+        .clone()
+        .ok_or_else(|| fail("thumb_2048_url is missing"))?;
+    match ctx.client.get(Service::Cdn, &url, &[], &classify_jpeg) {
+        Ok(r) => Ok(r.body),
+        Err(HttpError::Permanent { status: Some(403), .. }) => {
+            let token = ctx.token("images").map_err(ImageError::Engine)?;
+            let req = image_request(&ctx.endpoints(), token, &e.id, &[ImageField::Id, ImageField::Thumb2048Url])
+                .map_err(|err| fail(err.to_string()))?;
+            let resp = ctx
+                .client
+                .get(Service::Graph, &req.url(), &req.headers, &classify_mapillary)
+                .map_err(ImageError::Http)?;
+            let fresh = parse_image(resp.status, &resp.body, Some(&e.id))
+                .map_err(|err| fail(format!("refreshing the thumbnail URL: {err}")))?;
+            let url = fresh
+                .thumb_2048_url
+                .ok_or_else(|| fail("the refreshed entity has no thumb_2048_url"))?;
+            ctx.client
+                .get(Service::Cdn, &url, &[], &classify_jpeg)
+                .map(|r| r.body)
+                .map_err(ImageError::Http)
+        }
+        Err(err) => Err(ImageError::Http(err)),
+    }
+}
+
+fn chunk_id(e: &ImageEntity) -> Value {
+    e.sfm_cluster
+        .as_ref()
+        .and_then(|c| c.id.parse::<u64>().ok())
+        .map_or(Value::Null, |v| json!(v))
+}
+
+/// A finite number, or `null` (strict JSON).
+fn num(v: Option<f64>) -> Value {
+    v.filter(|x| x.is_finite()).map_or(Value::Null, |x| json!(x))
+}
+
+fn process(ctx: &Ctx<'_>, dir: &PlaceDir, e: &ImageEntity, b: &Boundary) -> Result<bool, ImageError> {
+    let img_path = dir.image(&e.id);
+    let view_path = dir.view(&e.id);
+    if img_path.exists() && view_path.exists() {
+        return Ok(false);
+    }
+    let model = CameraModel::from_entity(e).map_err(|err| fail(err.to_string()))?;
+    let pose = Pose::from_entity(e, &b.projection()).map_err(|err| fail(err.to_string()))?;
+    let bytes = download(ctx, e)?;
+    let rgb = decode_jpeg(&bytes).map_err(fail)?;
+    let (out, mut camera) =
+        undistort_and_scale(&rgb, &model, ctx.config.images.max_size).map_err(|err| fail(err.to_string()))?;
+    let jpeg = encode_jpeg(&out, ctx.config.images.quality).map_err(fail)?;
+    let name = format!("{}_undistorted", e.id);
+    camera.id = name.clone();
+    let (lon, lat) = e
+        .computed_geometry
+        .as_ref()
+        .and_then(|g| g.lon_lat())
+        .ok_or_else(|| fail("computed_geometry is missing"))?;
+    let gps = e.geometry.as_ref().and_then(|g| g.lon_lat());
+    let view = json!({
+        "camera_id": name,
+        "latlong": [lat, lon],
+        "t_c2w": pose.t_c2w.iter().map(|v| num(Some(*v))).collect::<Vec<_>>(),
+        "R_c2w": pose.r_c2w,
+        "roll_pitch_yaw": pose.roll_pitch_yaw,
+        "capture_time": e.captured_at,
+        "gps_position": [num(gps.map(|g| g.1)), num(gps.map(|g| g.0)), num(e.altitude)],
+        "compass_angle": num(e.compass_angle),
+        "chunk_id": chunk_id(e),
+    });
+    let heading = e
+        .computed_compass_angle
+        .filter(|h| h.is_finite())
+        .unwrap_or(pose.roll_pitch_yaw[2])
+        .rem_euclid(360.0);
+    let record = ViewRecord {
+        id: e.id.clone(),
+        sequence: e.sequence.clone().unwrap_or_default(),
+        captured_at: e.captured_at,
+        lat,
+        lon,
+        heading,
+        view,
+        camera,
+    };
+    ctx.write(&img_path, &jpeg)?;
+    ctx.write(&view_path, &to_json(&record))?;
+    Ok(true)
+}
+
+/// Runs stage 6; returns its summary line and how many images failed for
+/// good in this run (so the keyframes can be chosen again without them).
+pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec, b: &Boundary) -> Result<(String, usize), EngineError> {
+    let kf = keyframes::load(dir, spec)?;
+    let filtered = load_filtered(dir, spec)?;
+    let by_id: BTreeMap<&str, &ImageEntity> = filtered.iter().map(|e| (e.id.as_str(), e)).collect();
+    let ids: Vec<&str> = kf.ids().into_iter().collect();
+    fsio::create_dir(&dir.images())?;
+    fsio::create_dir(&dir.cache("views"))?;
+    ctx.progress.begin(&spec.name, Stage::Images, ids.len() as u64);
+    let results = parallel_map(&ids, ctx.config.limits.concurrency, ctx.stop, |id| {
+        let r = match by_id.get(id) {
+            Some(e) => process(ctx, dir, e, b),
+            None => Err(fail("keyframe is not among the filtered images (stale keyframes.json?)")),
+        };
+        ctx.progress.advance(1);
+        r
+    });
+    let (mut written, mut already, mut permanent, mut transient) = (0, 0, 0, 0);
+    for (id, r) in ids.iter().zip(results) {
+        match r {
+            None => return Err(EngineError::Aborted),
+            Some(Ok(true)) => {
+                written += 1;
+                dir.clear_failure(Stage::Images, id)?;
+            }
+            Some(Ok(false)) => already += 1,
+            Some(Err(ImageError::Engine(e))) => return Err(e),
+            Some(Err(ImageError::Http(h))) if matches!(h, HttpError::Fatal { .. } | HttpError::Stopped { .. }) => {
+                return Err(EngineError::Http(h))
+            }
+            Some(Err(ImageError::Http(h))) => {
+                let t = h.is_transient();
+                if t {
+                    transient += 1;
+                } else {
+                    permanent += 1;
+                }
+                dir.record_failure(ctx, Stage::Images, id, &h.to_string(), t)?;
+            }
+            Some(Err(ImageError::Permanent(reason))) => {
+                permanent += 1;
+                dir.record_failure(ctx, Stage::Images, id, &reason, false)?;
+            }
+        }
+    }
+    Ok((
+        format!(
+            "images: {} keyframes: {written} written, {already} already there, {permanent} lost for good, {transient} to retry on the next run",
+            ids.len()
+        ),
+        permanent,
+    ))
+}
+
+/// The stored view records of the current keyframes, by sequence, in
+/// capture order.
+pub(crate) fn load_views(dir: &PlaceDir, spec: &PlaceSpec) -> Result<BTreeMap<String, Vec<ViewRecord>>, EngineError> {
+    let kf = keyframes::load(dir, spec)?;
+    let mut out = BTreeMap::new();
+    for (seq, ids) in &kf.sequences {
+        let mut views = Vec::new();
+        for id in ids {
+            let p = dir.view(id);
+            if p.exists() && dir.image(id).exists() {
+                views.push(read_json::<ViewRecord>(&p)?);
+            }
+        }
+        if !views.is_empty() {
+            out.insert(seq.clone(), views);
+        }
+    }
+    Ok(out)
+}
+
+/// Writes `dump.json` and `image_metadata_filtered_processed.parquet`, and
+/// removes images and records that are not (or no longer) keyframes.
+pub(crate) fn write_dump(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<(), EngineError> {
+    let kf = keyframes::load(dir, spec)?;
+    let wanted: BTreeSet<&str> = kf.ids();
+    for name in fsio::list_files(&dir.images())? {
+        let id = name.strip_suffix("_undistorted.jpg").unwrap_or(&name);
+        if !wanted.contains(id) {
+            fsio::remove_file(&dir.images().join(&name))?;
+        }
+    }
+    for name in fsio::list_files(&dir.cache("views"))? {
+        let id = name.strip_suffix(".json").unwrap_or(&name);
+        if !wanted.contains(id) {
+            fsio::remove_file(&dir.cache("views").join(&name))?;
+        }
+    }
+    let views = load_views(dir, spec)?;
+    let mut dump = serde_json::Map::new();
+    let mut processed = BTreeSet::new();
+    for (seq, records) in &views {
+        let mut vs = serde_json::Map::new();
+        let mut cams = serde_json::Map::new();
+        for (index, r) in records.iter().enumerate() {
+            let mut v = r.view.clone();
+            v["index"] = json!(index);
+            let name = r.camera.id.clone();
+            vs.insert(name.clone(), v);
+            cams.insert(name, serde_json::to_value(&r.camera).unwrap_or(Value::Null));
+            processed.insert(r.id.clone());
+        }
+        dump.insert(seq.clone(), json!({"views": vs, "cameras": cams}));
+    }
+    ctx.write(&dir.path("dump.json"), &to_json(&Value::Object(dump)))?;
+    let filtered = load_filtered(dir, spec)?;
+    let rows: Vec<ImageEntity> = filtered.into_iter().filter(|e| processed.contains(&e.id)).collect();
+    let table = tables::image_metadata(&rows, true).map_err(|e| EngineError::Data {
+        path: dir.path("image_metadata_filtered_processed.parquet"),
+        message: e.to_string(),
+    })?;
+    ctx.write(&dir.path("image_metadata_filtered_processed.parquet"), &table.to_parquet())?;
+    Ok(())
+}

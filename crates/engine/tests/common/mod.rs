@@ -1,0 +1,124 @@
+//! Shared by the engine's tests: a stand-in, a config pointing at it, a
+//! progress sink that keeps every message, and tree comparison.
+
+#![allow(dead_code)]
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use mapit_engine::config::{Bound, Config, PipelineSource, PlaceSpec};
+use mapit_engine::{Engine, Progress, RunOptions, RunReport, Stage};
+use mapit_mapillary::request::Token;
+use mapit_standin::{Options, StandIn};
+
+/// A token the stand-in accepts; tests look for it in every output.
+pub const TOKEN: &str = "MLY|4242424242|s3cr3tT0kenValue0123456789abcdef";
+
+pub fn fixtures() -> PathBuf {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures");
+    assert!(p.is_dir(), "fixtures not found at {}", p.display());
+    p
+}
+
+pub fn standin() -> StandIn {
+    StandIn::start(Options::new(fixtures())).expect("stand-in starts")
+}
+
+/// A fresh, empty folder under the target directory.
+pub fn out_dir(name: &str) -> PathBuf {
+    let base = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&base);
+    std::fs::create_dir_all(&base).unwrap();
+    base
+}
+
+/// "Grand Junction" from Nominatim, MIA's rural pipeline (the recorded
+/// entities carry no make/model, so the urban camera-model filter would
+/// keep nothing), quick retries.
+pub fn config(s: &StandIn) -> Config {
+    let mut c = Config::new(vec![PlaceSpec {
+        name: "Grand Junction".into(),
+        state: None,
+        country: None,
+        bound: Bound::AutoBbox,
+    }]);
+    let u = s.urls();
+    c.services.nominatim = u.nominatim;
+    c.services.tiles = u.tiles;
+    c.services.graph = u.graph;
+    c.services.overpass = u.overpass;
+    c.filter_pipeline = PipelineSource::Builtin("mia_rural".into());
+    c.limits.backoff_base_ms = 5;
+    c.limits.backoff_max_ms = 50;
+    c.limits.timeout_s = 10.0;
+    c.limits.concurrency = 4;
+    for r in c.limits.rates.values_mut() {
+        *r = 1000.0;
+    }
+    // Small blocks so the 400 m recorded sequence spans several.
+    c.split.block_m = 60.0;
+    c.split.buffer_m = 0.0;
+    c
+}
+
+/// Keeps every message, for the token check.
+#[derive(Default)]
+pub struct Capture {
+    pub lines: Mutex<Vec<String>>,
+}
+
+impl Progress for Capture {
+    fn begin(&self, place: &str, stage: Stage, total: u64) {
+        self.lines.lock().unwrap().push(format!("begin {place} {stage} {total}"));
+    }
+    fn advance(&self, _: u64) {}
+    fn end(&self, summary: &str) {
+        if std::env::var_os("MAPIT_TEST_VERBOSE").is_some() {
+            eprintln!("{summary}");
+        }
+        self.lines.lock().unwrap().push(summary.to_owned());
+    }
+    fn note(&self, message: &str) {
+        self.lines.lock().unwrap().push(message.to_owned());
+    }
+}
+
+pub fn engine(c: &Config, out: &Path) -> Engine {
+    Engine::new(c.clone(), out.to_path_buf(), Some(Token::new(TOKEN).unwrap())).unwrap()
+}
+
+pub fn run(c: &Config, out: &Path) -> RunReport {
+    engine(c, out)
+        .run(&RunOptions::default(), &Capture::default())
+        .expect("run completes")
+}
+
+/// Every file under `root` (relative path → bytes).
+pub fn tree(root: &Path) -> BTreeMap<String, Vec<u8>> {
+    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                let rel = p.strip_prefix(root).unwrap().to_string_lossy().into_owned();
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(root, root, &mut out);
+    out
+}
+
+/// Asserts two trees hold the same files with the same bytes.
+pub fn assert_same_tree(a: &Path, b: &Path) {
+    let (ta, tb) = (tree(a), tree(b));
+    let ka: Vec<&String> = ta.keys().collect();
+    let kb: Vec<&String> = tb.keys().collect();
+    assert_eq!(ka, kb, "file lists differ");
+    for (k, v) in &ta {
+        assert!(v == &tb[k], "{k} differs");
+    }
+}
