@@ -17,6 +17,7 @@ mod fsio;
 mod image_io;
 mod poses;
 mod predict;
+mod site_cmd;
 mod stats_cmd;
 mod weights_cmd;
 
@@ -49,6 +50,8 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Dataset statistics: the paper's Table 1 row, yields, class frequencies.
     Stats(stats_cmd::StatsArgs),
+    /// Write the static dataset site: overview, map, galleries, a page per sample.
+    Site(site_cmd::SiteArgs),
     /// Convert or inspect model weights.
     #[command(subcommand)]
     Weights(weights_cmd::WeightsCmd),
@@ -133,6 +136,7 @@ fn main() -> ExitCode {
         Command::Predict(args) => predict::run(args, v),
         Command::Eval(args) => eval::run(args, v),
         Command::Stats(args) => stats_cmd::run(args, v),
+        Command::Site(args) => site_cmd::run(args, v),
         Command::Weights(cmd) => weights_cmd::run(cmd, v),
         Command::Fixtures(cmd) => serve_fixtures(cmd),
         Command::Style { name } => print_style(&name),

@@ -463,7 +463,10 @@ impl Config {
         config.path = path.to_path_buf();
         if let Some(d) = doc.get("dataset_dir") {
             config.dataset_dir = Some(PathBuf::from(yaml_str(d).ok_or_else(|| {
-                bad("dataset_dir", format!("is {} (expected a string)", d.type_name()))
+                bad(
+                    "dataset_dir",
+                    format!("is {} (expected a string)", d.type_name()),
+                )
             })?));
         }
         if let Some(fpv) = doc.get("fpv_options") {
@@ -508,7 +511,12 @@ impl Config {
         }
         let cities = match doc.get("cities") {
             Some(Yaml::Seq(c)) => c,
-            Some(other) => return Err(bad("cities", format!("is {} (expected a list)", other.type_name()))),
+            Some(other) => {
+                return Err(bad(
+                    "cities",
+                    format!("is {} (expected a list)", other.type_name()),
+                ))
+            }
             None => return Err(bad("cities", "is missing".into())),
         };
         for (i, c) in cities.iter().enumerate() {
@@ -516,9 +524,9 @@ impl Config {
             let get = |k: &str| -> Result<Option<String>, ConfigError> {
                 match c.get(k) {
                     None | Some(Yaml::Null) => Ok(None),
-                    Some(v) => yaml_str(v)
-                        .map(Some)
-                        .ok_or_else(|| bad(&key(k), format!("is {} (expected a string)", v.type_name()))),
+                    Some(v) => yaml_str(v).map(Some).ok_or_else(|| {
+                        bad(&key(k), format!("is {} (expected a string)", v.type_name()))
+                    }),
                 }
             };
             let name = get("name")?.ok_or_else(|| bad(&key("name"), "is missing".into()))?;
@@ -540,7 +548,10 @@ impl Config {
                         Yaml::Int(i) => *i as f64,
                         Yaml::Float(f) => *f,
                         other => {
-                            return Err(bad(&key("custom_size"), format!("is {} (expected km)", other.type_name())))
+                            return Err(bad(
+                                &key("custom_size"),
+                                format!("is {} (expected km)", other.type_name()),
+                            ))
                         }
                     };
                     Bound::CustomSize { side_km }
@@ -548,11 +559,18 @@ impl Config {
                 Some(other) => {
                     return Err(bad(
                         &key("bound_type"),
-                        format!("{other:?} is not auto_shape, auto_bbox, custom_size or custom_bbox"),
+                        format!(
+                            "{other:?} is not auto_shape, auto_bbox, custom_size or custom_bbox"
+                        ),
                     ))
                 }
                 // MIA asserts `sequence_ids` and raises NotImplementedError.
-                None => return Err(bad(&key("bound_type"), "is missing (sequence-id input is not supported, as in MIA)".into())),
+                None => {
+                    return Err(bad(
+                        &key("bound_type"),
+                        "is missing (sequence-id input is not supported, as in MIA)".into(),
+                    ))
+                }
             };
             config.places.push(PlaceSpec {
                 name,
@@ -583,41 +601,69 @@ impl Config {
             if let Some(j) = dirs.insert(p.dir_name(), i) {
                 return Err(bad(
                     format!("places[{i}].name"),
-                    format!("{:?} uses the same folder {:?} as places[{j}]", p.name, p.dir_name()),
+                    format!(
+                        "{:?} uses the same folder {:?} as places[{j}]",
+                        p.name,
+                        p.dir_name()
+                    ),
                 ));
             }
             if let Bound::CustomSize { side_km } = p.bound {
                 if !(side_km.is_finite() && side_km > 0.0 && side_km <= 200.0) {
-                    return Err(bad(format!("places[{i}].size_km"), format!("{side_km} is not in (0, 200] km")));
+                    return Err(bad(
+                        format!("places[{i}].size_km"),
+                        format!("{side_km} is not in (0, 200] km"),
+                    ));
                 }
             }
         }
         let l = &self.limits;
-        if l.concurrency == 0 || l.max_attempts == 0 || !(l.timeout_s > 0.0) {
-            return Err(bad("limits".into(), "concurrency, max_attempts and timeout_s must be positive".into()));
+        if l.concurrency == 0 || l.max_attempts == 0 || l.timeout_s.is_nan() || l.timeout_s <= 0.0 {
+            return Err(bad(
+                "limits".into(),
+                "concurrency, max_attempts and timeout_s must be positive".into(),
+            ));
         }
-        if let Some((s, r)) = l.rates.iter().find(|(_, r)| !(**r > 0.0)) {
-            return Err(bad(format!("limits.rates.{}", s.name()), format!("{r} is not a positive rate")));
+        if let Some((s, r)) = l.rates.iter().find(|(_, r)| r.is_nan() || **r <= 0.0) {
+            return Err(bad(
+                format!("limits.rates.{}", s.name()),
+                format!("{r} is not a positive rate"),
+            ));
         }
         let m = &self.metadata;
         if !(1..=mapit_mapillary::graph::MAX_SEARCH_LIMIT).contains(&m.search_limit) {
-            return Err(bad("metadata.search_limit".into(), format!("{} is outside 1..=2000", m.search_limit)));
+            return Err(bad(
+                "metadata.search_limit".into(),
+                format!("{} is outside 1..=2000", m.search_limit),
+            ));
         }
         if !(m.max_cell_area_deg2 > 0.0 && m.max_cell_area_deg2 < 0.01) {
-            return Err(bad("metadata.max_cell_area_deg2".into(), "must be in (0, 0.01)".into()));
+            return Err(bad(
+                "metadata.max_cell_area_deg2".into(),
+                "must be in (0, 0.01)".into(),
+            ));
         }
-        if !(self.keyframes.min_dist_m >= 0.0) {
+        if self.keyframes.min_dist_m.is_nan() || self.keyframes.min_dist_m < 0.0 {
             return Err(bad("keyframes.min_dist_m".into(), "must be ≥ 0".into()));
         }
         if self.images.max_size == 0 || !(1..=100).contains(&self.images.quality) {
-            return Err(bad("images".into(), "max_size must be positive and quality in 1..=100".into()));
+            return Err(bad(
+                "images".into(),
+                "max_size must be positive and quality in 1..=100".into(),
+            ));
         }
         let f = self.split.fractions;
-        if f.iter().any(|v| !(*v >= 0.0)) || (f.iter().sum::<f64>() - 1.0).abs() > 1e-6 {
-            return Err(bad("split.fractions".into(), format!("{f:?} must be three non-negative numbers summing to 1")));
+        if f.iter().any(|v| v.is_nan() || *v < 0.0) || (f.iter().sum::<f64>() - 1.0).abs() > 1e-6 {
+            return Err(bad(
+                "split.fractions".into(),
+                format!("{f:?} must be three non-negative numbers summing to 1"),
+            ));
         }
         if !(self.split.block_m > 0.0 && self.split.buffer_m >= 0.0) {
-            return Err(bad("split".into(), "block_m must be positive and buffer_m ≥ 0".into()));
+            return Err(bad(
+                "split".into(),
+                "block_m must be positive and buffer_m ≥ 0".into(),
+            ));
         }
         Ok(())
     }
@@ -807,22 +853,31 @@ impl RawConfig {
                 "auto_bbox" => Bound::AutoBbox,
                 "auto_shape" => Bound::AutoShape,
                 "custom_bbox" => {
-                    let [w, s, e, n] = p
-                        .bbox
-                        .ok_or_else(|| bad(format!("places[{i}].bbox"), "is needed for custom_bbox ([W, S, E, N])".into()))?;
+                    let [w, s, e, n] = p.bbox.ok_or_else(|| {
+                        bad(
+                            format!("places[{i}].bbox"),
+                            "is needed for custom_bbox ([W, S, E, N])".into(),
+                        )
+                    })?;
                     Bound::CustomBbox(
-                        Bbox::new(w, s, e, n).map_err(|e| bad(format!("places[{i}].bbox"), e.to_string()))?,
+                        Bbox::new(w, s, e, n)
+                            .map_err(|e| bad(format!("places[{i}].bbox"), e.to_string()))?,
                     )
                 }
                 "custom_size" => Bound::CustomSize {
-                    side_km: p
-                        .size_km
-                        .ok_or_else(|| bad(format!("places[{i}].size_km"), "is needed for custom_size".into()))?,
+                    side_km: p.size_km.ok_or_else(|| {
+                        bad(
+                            format!("places[{i}].size_km"),
+                            "is needed for custom_size".into(),
+                        )
+                    })?,
                 },
                 other => {
                     return Err(bad(
                         format!("places[{i}].bound"),
-                        format!("{other:?} is not auto_bbox, auto_shape, custom_bbox or custom_size"),
+                        format!(
+                            "{other:?} is not auto_bbox, auto_shape, custom_bbox or custom_size"
+                        ),
                     ))
                 }
             };
@@ -875,7 +930,12 @@ impl RawConfig {
                 let s = Service::ALL
                     .into_iter()
                     .find(|s| s.name() == k)
-                    .ok_or_else(|| bad(format!("limits.rates.{k}"), "is not nominatim, tiles, graph, cdn or overpass".into()))?;
+                    .ok_or_else(|| {
+                        bad(
+                            format!("limits.rates.{k}"),
+                            "is not nominatim, tiles, graph, cdn or overpass".into(),
+                        )
+                    })?;
                 d.rates.insert(s, v);
             }
         }
@@ -896,7 +956,12 @@ impl RawConfig {
                 c.keyframes.metric = match m.as_str() {
                     "horizontal" => Metric::Horizontal,
                     "3d" => Metric::Euclidean3d,
-                    other => return Err(bad("keyframes.metric".into(), format!("{other:?} is not horizontal or 3d"))),
+                    other => {
+                        return Err(bad(
+                            "keyframes.metric".into(),
+                            format!("{other:?} is not horizontal or 3d"),
+                        ))
+                    }
                 };
             }
         }
@@ -911,7 +976,12 @@ impl RawConfig {
                 c.bev.overpass_mode = match m.as_str() {
                     "interpreter" => OverpassMode::Interpreter,
                     "map" => OverpassMode::Map,
-                    other => return Err(bad("bev.overpass_mode".into(), format!("{other:?} is not interpreter or map"))),
+                    other => {
+                        return Err(bad(
+                            "bev.overpass_mode".into(),
+                            format!("{other:?} is not interpreter or map"),
+                        ))
+                    }
                 };
             }
         }
@@ -969,19 +1039,118 @@ overpass_mode = "map"
 
     #[test]
     fn toml_errors_name_the_key() {
-        let e = Config::from_toml("[[places]]\nname = \"a\"\nbound = \"custom_bbox\"\n", Path::new("c.toml"))
-            .unwrap_err()
-            .to_string();
+        let e = Config::from_toml(
+            "[[places]]\nname = \"a\"\nbound = \"custom_bbox\"\n",
+            Path::new("c.toml"),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("c.toml") && e.contains("places[0].bbox"), "{e}");
-        let e = Config::from_toml("[[places]]\nname = \"a\"\ncolour = 1\n", Path::new("c.toml"))
-            .unwrap_err()
-            .to_string();
+        let e = Config::from_toml(
+            "[[places]]\nname = \"a\"\ncolour = 1\n",
+            Path::new("c.toml"),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("colour"), "{e}");
-        let e = Config::from_toml("[[places]]\nname=\"A b\"\n[[places]]\nname=\"a B\"\n", Path::new("c.toml"))
-            .unwrap_err()
-            .to_string();
+        let e = Config::from_toml(
+            "[[places]]\nname=\"A b\"\n[[places]]\nname=\"a B\"\n",
+            Path::new("c.toml"),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("same folder"), "{e}");
         assert!(Config::from_toml("", Path::new("c.toml")).is_err());
+    }
+
+    /// A config in MIA's `mia/conf/*.yaml` layout (written here, with
+    /// every bound type, comments, the stage flags and BEV options).
+    const MIA_STYLE: &str = r#"
+# where the dataset goes
+dataset_dir: "datasets/new_locations"
+
+fpv_options:
+  filter_pipeline_cfg: "mia/fpv/filter_pipelines/mia.yaml"
+  metadata_download_chunk_size: 50000
+  stages:
+    get_image_points_from_tiles: True
+    get_metadata: True
+    run_filter: True
+    download_images: False
+    to_process_sequence: True
+
+bev_options:
+  osm_fp:
+  one_big_osm: False
+  padding: 50
+  map_machine_scheme: "mia/bev/styles/mia.yml"
+  map_length: 224
+  meters_per_pixel: 0.5
+
+cities:
+  - name: "Mount Oliver"
+    state: "Pennsylvania" # (Optional)
+    country: "United States"
+    bound_type: "auto_shape"
+  - name: "Greensburg"
+    state: "Pennsylvania"
+    bound_type: "custom_size"
+    custom_size: 5
+  - name: "Frick Park"
+    bound_type: "custom_bbox"
+    custom_bbox: "-79.9102,40.4277,-79.9011,40.4343"
+  - name: "Pittsburgh"
+    bound_type: "auto_bbox"
+"#;
+
+    #[test]
+    fn mia_yaml_configs_are_read_as_they_are() {
+        let c = Config::from_mia_yaml(MIA_STYLE, Path::new("mia/conf/example.yaml")).unwrap();
+        assert_eq!(
+            c.dataset_dir.as_deref(),
+            Some(Path::new("datasets/new_locations"))
+        );
+        // No MIA checkout here: the path falls back to the built-in copy.
+        assert_eq!(c.filter_pipeline, PipelineSource::Builtin("mia".into()));
+        assert_eq!(c.disabled_stages, [Stage::Images]);
+        let names: Vec<&str> = c.places.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(
+            names,
+            ["Mount Oliver", "Greensburg", "Frick Park", "Pittsburgh"]
+        );
+        assert_eq!(c.places[0].bound, Bound::AutoShape);
+        assert_eq!(c.places[0].state.as_deref(), Some("Pennsylvania"));
+        assert_eq!(c.places[1].bound, Bound::CustomSize { side_km: 5.0 });
+        assert_eq!(c.places[1].country, None);
+        assert!(matches!(c.places[2].bound, Bound::CustomBbox(b) if b.north == 40.4343));
+        assert_eq!(c.places[3].bound, Bound::AutoBbox);
+        let e = Config::from_mia_yaml("cities:\n  - name: \"X\"\n", Path::new("m.yaml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("cities[0].bound_type"), "{e}");
+    }
+
+    #[test]
+    fn builtin_pipelines_are_mias() {
+        use mapit_mapillary::filters::FilterFn;
+        let mut c = Config::new(vec![]);
+        let mia = c.pipeline().unwrap();
+        assert_eq!(mia.name, "mia");
+        assert_eq!(mia.filters.len(), 7);
+        match &mia.filters[2].function {
+            FilterFn::ValueInList { list, exclude, .. } => {
+                assert_eq!(list.len(), 20);
+                assert!(!exclude);
+            }
+            other => panic!("{other:?}"),
+        }
+        c.filter_pipeline = PipelineSource::Builtin("mia_rural".into());
+        let rural = c.pipeline().unwrap();
+        assert_eq!(rural.filters.len(), 6);
+        assert!(rural
+            .filters
+            .iter()
+            .all(|f| f.name.as_deref() != Some("camera_model_filter")));
     }
 
     #[test]

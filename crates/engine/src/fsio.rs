@@ -110,7 +110,9 @@ pub fn sweep_temporaries(dir: &Path) -> Result<usize, FsError> {
     for entry in entries {
         let entry = entry.map_err(|e| fs_err("listing", dir, e))?;
         let path = entry.path();
-        let kind = entry.file_type().map_err(|e| fs_err("inspecting", &path, e))?;
+        let kind = entry
+            .file_type()
+            .map_err(|e| fs_err("inspecting", &path, e))?;
         if kind.is_dir() {
             n += sweep_temporaries(&path)?;
         } else if entry.file_name().to_str().is_some_and(is_temporary) {

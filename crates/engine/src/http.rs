@@ -526,7 +526,11 @@ impl Client {
             .as_secs_f64()
             .mul_add(2f64.powi(attempt.saturating_sub(1).min(30) as i32), 0.0)
             .min(p.max_delay.as_secs_f64());
-        let u = self.rng.lock().unwrap_or_else(|e| e.into_inner()).next_f64();
+        let u = self
+            .rng
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .next_f64();
         // Half fixed, half random: never hammer at once, never all in step.
         let d = ceiling * (0.5 + 0.5 * u);
         let d = d.max(retry_after_s.unwrap_or(0.0).min(p.max_delay.as_secs_f64()));
@@ -692,12 +696,18 @@ mod tests {
             Verdict::Retry(_)
         ));
         let token = r#"{"error":{"message":"Invalid OAuth access token","type":"OAuthException","code":190}}"#;
-        assert!(matches!(classify_mapillary(&r(401, token)), Verdict::Fatal(_)));
+        assert!(matches!(
+            classify_mapillary(&r(401, token)),
+            Verdict::Fatal(_)
+        ));
         assert!(matches!(
             classify_mapillary(&r(200, r#"{"error":{"message":"x","code":100}}"#)),
             Verdict::Fail(_)
         ));
-        assert_eq!(classify_mapillary(&r(200, r#"{"data":[]}"#)), Verdict::Accept);
+        assert_eq!(
+            classify_mapillary(&r(200, r#"{"data":[]}"#)),
+            Verdict::Accept
+        );
     }
 
     #[test]

@@ -189,7 +189,9 @@ impl RunReport {
 
     /// Whether every place finished and nothing failed.
     pub fn all_ok(&self) -> bool {
-        self.places.iter().all(|p| p.error.is_none() && p.failed == 0)
+        self.places
+            .iter()
+            .all(|p| p.error.is_none() && p.failed == 0)
     }
 
     /// The one-line request summary printed at the end of every run.
@@ -323,7 +325,11 @@ impl Engine {
     /// Runs the stages over every place. A place that fails is reported
     /// and the next one runs; a fatal error (a rejected token, an abort)
     /// ends the run with `Err`.
-    pub fn run(&self, options: &RunOptions, progress: &dyn Progress) -> Result<RunReport, EngineError> {
+    pub fn run(
+        &self,
+        options: &RunOptions,
+        progress: &dyn Progress,
+    ) -> Result<RunReport, EngineError> {
         let l = &self.config.limits;
         let client_options = http::ClientOptions {
             user_agent: self
@@ -375,11 +381,11 @@ impl Engine {
         fsio::create_dir(&self.out)?;
         let mut places = Vec::new();
         for spec in &self.config.places {
-            let report = stages::run_place(&ctx, &self.out, spec, &stages);
-            match report {
-                Ok(r) => places.push(r),
-                Err((r, e)) if !e.is_fatal() => places.push(r),
-                Err((_, e)) => {
+            let (report, result) = stages::run_place(&ctx, &self.out, spec, &stages);
+            match result {
+                Ok(()) => places.push(report),
+                Err(e) if !e.is_fatal() => places.push(report),
+                Err(e) => {
                     // Workers stopped by a rejected token report "stopped";
                     // the token error is the one to show.
                     let e = client.fatal().map_or(e, EngineError::Http);

@@ -72,7 +72,13 @@ pub struct Failure {
 /// network can never name a path outside the folder.
 fn safe_name(id: &str) -> String {
     id.chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect()
 }
 
@@ -103,7 +109,11 @@ impl PlaceDir {
 
     /// Forgets an earlier failure of `id` at `stage` (it succeeded now).
     pub(crate) fn clear_failure(&self, stage: Stage, id: &str) -> Result<(), EngineError> {
-        fsio::remove_file(&self.failure_dir(stage).join(format!("{}.json", safe_name(id))))?;
+        fsio::remove_file(
+            &self
+                .failure_dir(stage)
+                .join(format!("{}.json", safe_name(id))),
+        )?;
         Ok(())
     }
 

@@ -14,7 +14,8 @@ use serde_json::Value;
 fn json(p: &std::path::Path) -> Value {
     let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     // serde_json rejects NaN/Infinity: this is the strict-JSON check.
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{} is not strict JSON: {e}", p.display()))
+    serde_json::from_str(&text)
+        .unwrap_or_else(|e| panic!("{} is not strict JSON: {e}", p.display()))
 }
 
 /// The recorded entities that MIA's rural pipeline keeps, computed here
@@ -34,19 +35,24 @@ fn expected_filtered() -> BTreeSet<String> {
         }
         let f = |k: &str| v[k].as_f64();
         let has = |k: &str| !v[k].is_null();
-        let required = has("thumb_2048_url") && has("computed_geometry") && !v["sfm_cluster"]["id"].is_null();
+        let required =
+            has("thumb_2048_url") && has("computed_geometry") && !v["sfm_cluster"]["id"].is_null();
         let recent = f("captured_at").is_some_and(|t| t >= 1_483_228_800_000.0);
         let cam = matches!(v["camera_type"].as_str(), Some("perspective" | "fisheye"));
         let a = f("computed_compass_angle").unwrap() - f("compass_angle").unwrap();
         let angle = (((a + 180.0) % 360.0 + 360.0) % 360.0 - 180.0).abs() < 20.0;
-        let (g, c) = (&v["geometry"]["coordinates"], &v["computed_geometry"]["coordinates"]);
+        let (g, c) = (
+            &v["geometry"]["coordinates"],
+            &v["computed_geometry"]["coordinates"],
+        );
         let (lon1, lat1, lon2, lat2) = (
             c[0].as_f64().unwrap().to_radians(),
             c[1].as_f64().unwrap().to_radians(),
             g[0].as_f64().unwrap().to_radians(),
             g[1].as_f64().unwrap().to_radians(),
         );
-        let h = ((lat2 - lat1) / 2.0).sin().powi(2) + lat1.cos() * lat2.cos() * ((lon2 - lon1) / 2.0).sin().powi(2);
+        let h = ((lat2 - lat1) / 2.0).sin().powi(2)
+            + lat1.cos() * lat2.cos() * ((lon2 - lon1) / 2.0).sin().powi(2);
         let loc = 2.0 * h.sqrt().asin() * 6_378_137.0 < 3.0;
         let exif = f("exif_orientation") == Some(1.0);
         if required && recent && cam && angle && loc && exif {
@@ -83,8 +89,16 @@ fn a_small_place_becomes_a_complete_dataset() {
     let expected = expected_filtered();
     assert!(!expected.is_empty());
     assert_eq!(filtered, expected);
-    let table = mapit_table::Table::from_parquet(&std::fs::read(place.join("image_metadata_filtered.parquet")).unwrap()).unwrap();
-    let parquet_ids: BTreeSet<String> = table.utf8("id").unwrap().iter().map(|x| x.clone().unwrap()).collect();
+    let table = mapit_table::Table::from_parquet(
+        &std::fs::read(place.join("image_metadata_filtered.parquet")).unwrap(),
+    )
+    .unwrap();
+    let parquet_ids: BTreeSet<String> = table
+        .utf8("id")
+        .unwrap()
+        .iter()
+        .map(|x| x.clone().unwrap())
+        .collect();
     assert_eq!(parquet_ids, expected);
     let yields = std::fs::read_to_string(place.join("filter_report.txt")).unwrap();
     assert!(yields.contains("angle_discrip_filter keeps"), "{yields}");
@@ -96,7 +110,10 @@ fn a_small_place_becomes_a_complete_dataset() {
         for (name, view) in seq["views"].as_object().unwrap() {
             let cam = &seq["cameras"][name];
             assert_eq!(cam["model"], "PINHOLE");
-            assert_eq!((cam["width"].as_u64(), cam["height"].as_u64()), (Some(512), Some(384)));
+            assert_eq!(
+                (cam["width"].as_u64(), cam["height"].as_u64()),
+                (Some(512), Some(384))
+            );
             assert_eq!(view["R_c2w"].as_array().unwrap().len(), 3);
             views.insert(name.strip_suffix("_undistorted").unwrap().to_owned());
         }
@@ -110,9 +127,15 @@ fn a_small_place_becomes_a_complete_dataset() {
         let info = d.info().unwrap();
         assert_eq!((info.width, info.height), (512, 384));
         // Stage 7: both masks, in the shapes MIA's loader reads.
-        let sem = mapit_core::npy::decode(&std::fs::read(place.join(format!("semantic_masks/{id}.npy"))).unwrap()).unwrap();
+        let sem = mapit_core::npy::decode(
+            &std::fs::read(place.join(format!("semantic_masks/{id}.npy"))).unwrap(),
+        )
+        .unwrap();
         assert_eq!(sem.shape, [224, 224, 9]);
-        let flood = mapit_core::npy::decode(&std::fs::read(place.join(format!("flood_fill/{id}.npy"))).unwrap()).unwrap();
+        let flood = mapit_core::npy::decode(
+            &std::fs::read(place.join(format!("flood_fill/{id}.npy"))).unwrap(),
+        )
+        .unwrap();
         assert_eq!(flood.shape, [224, 224]);
     }
     // Stage 8: every pair in exactly one split, ids as integers.
@@ -120,7 +143,10 @@ fn a_small_place_becomes_a_complete_dataset() {
     let mut listed = BTreeSet::new();
     for stage in ["train", "val", "test"] {
         for id in split[stage]["grand_junction"].as_array().unwrap() {
-            assert!(listed.insert(id.as_u64().unwrap().to_string()), "{id} twice");
+            assert!(
+                listed.insert(id.as_u64().unwrap().to_string()),
+                "{id} twice"
+            );
         }
     }
     assert_eq!(listed, views);
@@ -179,7 +205,10 @@ fn assert_no_token(root: &std::path::Path, lines: &[String]) {
     let secret = TOKEN.rsplit('|').next().unwrap();
     for (path, bytes) in tree(root) {
         let text = String::from_utf8_lossy(&bytes);
-        assert!(!text.contains(secret) && !text.contains(TOKEN), "token in {path}");
+        assert!(
+            !text.contains(secret) && !text.contains(TOKEN),
+            "token in {path}"
+        );
     }
     for l in lines {
         assert!(!l.contains(secret), "token in message {l:?}");
@@ -208,19 +237,33 @@ fn transient_faults_at_every_stage_are_survived() {
     c.limits.timeout_s = 1.0;
     let out = out_dir("faults");
     let capture = Capture::default();
-    let report = engine(&c, &out).run(&RunOptions::default(), &capture).unwrap();
+    let report = engine(&c, &out)
+        .run(&RunOptions::default(), &capture)
+        .unwrap();
     assert!(report.all_ok(), "{:?}", report.places);
     // Every fault cost a retry, and nothing else differs. (A truncated
     // answer for one of the empty tiles is a complete empty answer, so the
     // tiles may see one retry fewer than faults.)
     let retries = |s: EngineService| report.requests[&s].retries;
-    assert_eq!(retries(EngineService::Nominatim), 2, "{:?}", report.requests);
-    assert!((2..=3).contains(&retries(EngineService::Tiles)), "{:?}", report.requests);
+    assert_eq!(
+        retries(EngineService::Nominatim),
+        2,
+        "{:?}",
+        report.requests
+    );
+    assert!(
+        (2..=3).contains(&retries(EngineService::Tiles)),
+        "{:?}",
+        report.requests
+    );
     assert_eq!(retries(EngineService::Graph), 3, "{:?}", report.requests);
     assert_eq!(retries(EngineService::Cdn), 2, "{:?}", report.requests);
     assert_eq!(retries(EngineService::Overpass), 2, "{:?}", report.requests);
     assert_same_tree(&reference, &out);
-    assert_eq!(std::fs::read(out.join("grand_junction/failed.jsonl")).unwrap(), b"");
+    assert_eq!(
+        std::fs::read(out.join("grand_junction/failed.jsonl")).unwrap(),
+        b""
+    );
     assert_no_token(&out, &capture.lines.lock().unwrap());
 }
 
@@ -234,17 +277,27 @@ fn downloads_that_keep_failing_are_reported_then_retried() {
     s.inject(Service::Cdn, Fault::ServerError, 3);
     let out = out_dir("failed-downloads");
     let capture = Capture::default();
-    let report = engine(&c, &out).run(&RunOptions::default(), &capture).unwrap();
+    let report = engine(&c, &out)
+        .run(&RunOptions::default(), &capture)
+        .unwrap();
     let place = &report.places[0];
     assert_eq!(place.failed, 1);
     let failed = std::fs::read_to_string(out.join("grand_junction/failed.jsonl")).unwrap();
-    let lines: Vec<Value> = failed.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let lines: Vec<Value> = failed
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
     assert_eq!(lines.len(), 1, "{failed}");
     assert_eq!(lines[0]["stage"], "images");
     assert_eq!(lines[0]["transient"], true);
-    assert!(lines[0]["reason"].as_str().unwrap().contains("500"), "{failed}");
+    assert!(
+        lines[0]["reason"].as_str().unwrap().contains("500"),
+        "{failed}"
+    );
     let id = lines[0]["id"].as_str().unwrap();
-    assert!(!out.join(format!("grand_junction/images/{id}_undistorted.jpg")).exists());
+    assert!(!out
+        .join(format!("grand_junction/images/{id}_undistorted.jpg"))
+        .exists());
     // The dump and the split hold only what exists.
     let dump = std::fs::read_to_string(out.join("grand_junction/dump.json")).unwrap();
     assert!(!dump.contains(&format!("\"{id}_undistorted\"")));
@@ -254,8 +307,13 @@ fn downloads_that_keep_failing_are_reported_then_retried() {
     // The next run retries it and completes the dataset.
     let report = run(&c, &out);
     assert!(report.all_ok(), "{:?}", report.places);
-    assert!(out.join(format!("grand_junction/images/{id}_undistorted.jpg")).exists());
-    assert_eq!(std::fs::read(out.join("grand_junction/failed.jsonl")).unwrap(), b"");
+    assert!(out
+        .join(format!("grand_junction/images/{id}_undistorted.jpg"))
+        .exists());
+    assert_eq!(
+        std::fs::read(out.join("grand_junction/failed.jsonl")).unwrap(),
+        b""
+    );
 }
 
 #[test]
@@ -271,7 +329,15 @@ fn a_rejected_token_stops_the_run_and_is_never_printed() {
         .run(&RunOptions::default(), &Capture::default())
         .unwrap_err();
     let text = e.to_string();
-    assert!(text.contains("InvalidToken") && !text.contains("MLY|short"), "{text}");
+    assert!(
+        text.contains("InvalidToken") && !text.contains("MLY|short"),
+        "{text}"
+    );
     // Stopped at the first tile: no retries of a bad token.
-    assert_eq!(s.counts().get(&Service::Tiles), Some(&1), "{:?}", s.counts());
+    assert_eq!(
+        s.counts().get(&Service::Tiles),
+        Some(&1),
+        "{:?}",
+        s.counts()
+    );
 }

@@ -490,14 +490,16 @@ pub fn classify_error(status: u16, body: &[u8]) -> ApiError {
     let is_transient = err
         .and_then(|e| e.get("is_transient"))
         .and_then(Json::as_bool);
-    let kind =
-        if code == Some(190) || error_type.as_deref() == Some("OAuthException") || status == 401 {
-            ErrorKind::InvalidToken
-        } else if code == Some(4) || status == 429 {
-            ErrorKind::RateLimited
-        } else if is_transient == Some(true) {
-            ErrorKind::Transient
-        } else if (500..600).contains(&status) {
+    // Rate limits and transient errors first: Graph-style APIs also send
+    // "Application request limit reached" (code 4) with type
+    // OAuthException, and that must be retried, not read as a bad token.
+    let kind = if code == Some(4) || status == 429 {
+        ErrorKind::RateLimited
+    } else if is_transient == Some(true) {
+        ErrorKind::Transient
+    } else if code == Some(190) || error_type.as_deref() == Some("OAuthException") || status == 401 {
+        ErrorKind::InvalidToken
+    } else if (500..600).contains(&status) {
             ErrorKind::Server
         } else if code == Some(100) || status == 404 {
             ErrorKind::NotFound
@@ -616,6 +618,16 @@ pub fn parse_image_ids(status: u16, body: &[u8]) -> Result<Vec<String>, ApiError
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn rate_limits_typed_as_oauth_are_still_retried() {
+        let body = br#"{"error":{"message":"Application request limit reached","type":"OAuthException","code":4,"is_transient":true}}"#;
+        let e = super::classify_error(400, body);
+        assert_eq!(e.kind, super::ErrorKind::RateLimited);
+        assert_eq!(e.class(), super::ErrorClass::Retryable);
+        let bad = br#"{"error":{"message":"Invalid OAuth access token.","type":"OAuthException","code":190}}"#;
+        assert_eq!(super::classify_error(400, bad).kind, super::ErrorKind::InvalidToken);
+    }
+
     use super::*;
 
     fn tok() -> Token {

@@ -183,7 +183,7 @@ impl MapperConfig {
     /// describe, e.g., an embedding that 64-wide heads cannot split).
     pub fn check(&self) -> Result<(), String> {
         let v = &self.vit;
-        if v.embed_dim == 0 || v.embed_dim % v.num_heads != 0 {
+        if v.embed_dim == 0 || !v.embed_dim.is_multiple_of(v.num_heads) {
             return Err(format!(
                 "embed_dim {} does not split into {} heads",
                 v.embed_dim, v.num_heads

@@ -179,7 +179,7 @@ pub fn serialize<'a>(
     let mut json =
         serde_json::to_vec(&serde_json::Value::Object(header)).expect("JSON of plain values");
     // Pad with spaces so the tensor data starts 8-byte aligned.
-    while json.len() % 8 != 0 {
+    while !json.len().is_multiple_of(8) {
         json.push(b' ');
     }
     let mut out = Vec::with_capacity(8 + json.len() + offset);

@@ -225,6 +225,19 @@ impl Splits {
         Ok(out)
     }
 
+    /// Adds another file's assignments (a place's own `split.json`);
+    /// where both list an image, `other` wins.
+    pub fn merge(&mut self, other: Splits) {
+        for st in other.stages {
+            if !self.stages.contains(&st) {
+                self.stages.push(st);
+            }
+        }
+        for (scene, ids) in other.by_scene {
+            self.by_scene.entry(scene).or_default().extend(ids);
+        }
+    }
+
     /// The stage of image `id` of `place`, if the file lists it.
     pub fn stage(&self, place: &str, id: &str) -> Option<&str> {
         self.by_scene.get(place)?.get(id).map(String::as_str)
@@ -442,6 +455,12 @@ mod tests {
         assert_eq!(s.stage("helsinki", "1"), None);
         assert_eq!(s.stage("paris", "1"), None);
         assert_eq!(s.stages, vec!["train", "val"]);
+        let mut m = s.clone();
+        m.merge(Splits::parse(br#"{"test": {"lund": ["1"], "kotka": ["9"]}}"#).unwrap());
+        assert_eq!(m.stage("lund", "1"), Some("test"));
+        assert_eq!(m.stage("lund", "4"), Some("val"));
+        assert_eq!(m.stage("kotka", "9"), Some("test"));
+        assert_eq!(m.stages, vec!["train", "val", "test"]);
         for bad in [&b"[]"[..], br#"{"train": []}"#, br#"{"train": {"x": 1}}"#, br#"{"train": {"x": [null]}}"#, b"{"] {
             assert!(matches!(Splits::parse(bad), Err(SiteError::Json { what: "split file", .. })));
         }

@@ -151,7 +151,12 @@ pub fn downscale(img: &Rgb8, width: usize, height: usize) -> Rgb8 {
     }
 }
 
-/// Encodes RGB8 as a baseline JPEG (4:2:0, optimised Huffman tables).
+/// Encodes RGB8 as a baseline JPEG, 4:2:0, standard Huffman tables.
+///
+/// Optimised Huffman tables would save a few per cent, but zune-jpeg 0.4
+/// (the decoder the rest of mapit uses) rejects jpeg-encoder's optimised
+/// 4:2:0 output when the height is not a multiple of 16, although libjpeg
+/// reads it: standard tables keep every thumbnail readable by both.
 pub fn encode_jpeg(img: &Rgb8, quality: u8) -> Result<Vec<u8>, SiteError> {
     let (w, h) = (
         u16::try_from(img.width).map_err(|_| SiteError::JpegEncode("wider than 65535 px".into()))?,
@@ -160,7 +165,6 @@ pub fn encode_jpeg(img: &Rgb8, quality: u8) -> Result<Vec<u8>, SiteError> {
     let mut out = Vec::new();
     let mut e = jpeg_encoder::Encoder::new(&mut out, quality);
     e.set_sampling_factor(jpeg_encoder::SamplingFactor::R_4_2_0);
-    e.set_optimized_huffman_tables(true);
     e.encode(&img.data, w, h, jpeg_encoder::ColorType::Rgb)
         .map_err(|e| SiteError::JpegEncode(e.to_string()))?;
     Ok(out)

@@ -970,7 +970,7 @@ mod tests {
             meta: Some(Metadata {
                 make: Some("<script>alert(1)</script>".into()),
                 model: Some("\"quoted\" & 'single'".into()),
-                creator: Some("</td></tr><tr><td>".into()),
+                creator: Some("</td></tr><tr><td class=x>".into()),
                 ..Metadata::default()
             }),
             has_visibility: true,
@@ -980,7 +980,7 @@ mod tests {
     /// No text from the data appears unescaped; the only tags are the
     /// generator's own.
     fn assert_no_injection(page: &str) {
-        for bad in ["<script>alert", "<img src=x", "onerror=alert(1)>", "</td></tr><tr><td>", "<place>", "<seq>", "\"quoted\""] {
+        for bad in ["<script>alert", "<img src=x", "onerror=alert(1)>", "<td class=x>", "<place>", "<seq>", "\"quoted\""] {
             assert!(!page.contains(bad), "unescaped {bad:?} in page");
         }
     }

@@ -213,12 +213,12 @@ mod tests {
                         .map(|a| {
                             let a = a.expect("well-formed attribute");
                             (
-                                String::from_utf8(a.key.as_ref().to_vec()).unwrap(),
-                                a.unescape_value().unwrap().into_owned(),
+                                a.key.into_inner().to_string(),
+                                a.normalized_value(quick_xml::XmlVersion::Implicit1_0).unwrap().into_owned(),
                             )
                         })
                         .collect();
-                    out.push((String::from_utf8(e.name().as_ref().to_vec()).unwrap(), attrs));
+                    out.push((e.name().into_inner().to_string(), attrs));
                 }
                 Event::Eof => break,
                 _ => {}

@@ -176,12 +176,15 @@ pub(crate) fn serve_connection(stream: TcpStream, state: &State) {
                 close,
             ),
             Some(Fault::Truncated) => {
+                // Promise at least one byte more than is sent, so even an
+                // empty answer arrives truncated.
+                let declared = response.body.len().max(1);
                 let head = format!(
                     "HTTP/1.1 {} {}\r\nContent-Type: {}\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
                     response.status,
                     reason(response.status),
                     response.content_type,
-                    response.body.len()
+                    declared
                 );
                 let _ = out.write_all(head.as_bytes());
                 let _ = out.write_all(&response.body[..response.body.len() / 2]);

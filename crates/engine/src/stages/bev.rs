@@ -108,7 +108,10 @@ fn load_osm(ctx: &Ctx<'_>, dir: &PlaceDir, tile: Tile) -> Result<mapit_osm::OsmD
         }
         OverpassMode::Map => ctx.client.get(
             Service::Overpass,
-            &format!("{base}/map?bbox={:.7},{:.7},{:.7},{:.7}", b.west, b.south, b.east, b.north),
+            &format!(
+                "{base}/map?bbox={:.7},{:.7},{:.7},{:.7}",
+                b.west, b.south, b.east, b.north
+            ),
             &[],
             &classify_osm,
         )?,
@@ -176,7 +179,8 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<Str
             Err(e) => dir.record_failure(ctx, Stage::Bev, &v.id, &e.to_string(), false)?,
         }
     }
-    ctx.progress.begin(&spec.name, Stage::Bev, views.len() as u64);
+    ctx.progress
+        .begin(&spec.name, Stage::Bev, views.len() as u64);
     let (mut rendered, mut already, mut failed, mut fetched_tiles) = (0, 0, 0, 0);
     for (tile, vs) in &by_tile {
         let todo: Vec<&ViewRecord> = vs
@@ -196,7 +200,13 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<Str
                 let transient = matches!(&e, EngineError::Http(h) if h.is_transient());
                 for v in &todo {
                     failed += 1;
-                    dir.record_failure(ctx, Stage::Bev, &v.id, &format!("OSM of tile {}: {e}", tile.key()), transient)?;
+                    dir.record_failure(
+                        ctx,
+                        Stage::Bev,
+                        &v.id,
+                        &format!("OSM of tile {}: {e}", tile.key()),
+                        transient,
+                    )?;
                 }
                 ctx.progress.advance(todo.len() as u64);
                 continue;
@@ -208,14 +218,24 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<Str
             Err(e) => {
                 for v in &todo {
                     failed += 1;
-                    dir.record_failure(ctx, Stage::Bev, &v.id, &format!("OSM of tile {}: {e}", tile.key()), false)?;
+                    dir.record_failure(
+                        ctx,
+                        Stage::Bev,
+                        &v.id,
+                        &format!("OSM of tile {}: {e}", tile.key()),
+                        false,
+                    )?;
                 }
                 ctx.progress.advance(todo.len() as u64);
                 continue;
             }
         };
         drop(data);
-        let workers = ctx.config.limits.concurrency.min(std::thread::available_parallelism().map_or(1, |n| n.get()));
+        let workers = ctx
+            .config
+            .limits
+            .concurrency
+            .min(std::thread::available_parallelism().map_or(1, |n| n.get()));
         let results = parallel_map(&todo, workers, ctx.stop, |v| {
             let mut scratch = Scratch::default();
             let mut mask = BevMask::new();

@@ -23,7 +23,8 @@ use crate::{tables, Ctx, EngineError};
 /// Runs stage 4; returns its summary line.
 pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<String, EngineError> {
     let entities = load_entities(dir, spec)?;
-    ctx.progress.begin(&spec.name, Stage::Filter, entities.len() as u64);
+    ctx.progress
+        .begin(&spec.name, Stage::Filter, entities.len() as u64);
     let mut pipeline = ctx.config.pipeline()?;
     if !pipeline
         .filters
@@ -39,7 +40,11 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<Str
     let filtered: Vec<ImageEntity> = kept.iter().map(|&i| entities[i].clone()).collect();
     ctx.progress.advance(entities.len() as u64);
     let text = format!("{report}\n");
-    ctx.note(&format!("{}: yield of the filter pipeline\n{}", spec.name, text.trim_end()));
+    ctx.note(&format!(
+        "{}: yield of the filter pipeline\n{}",
+        spec.name,
+        text.trim_end()
+    ));
     let stages: Vec<_> = report
         .stages
         .iter()
@@ -59,7 +64,10 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<Str
         path: dir.path("image_metadata_filtered.parquet"),
         message: e.to_string(),
     })?;
-    ctx.write(&dir.path("image_metadata_filtered.parquet"), &table.to_parquet())?;
+    ctx.write(
+        &dir.path("image_metadata_filtered.parquet"),
+        &table.to_parquet(),
+    )?;
     Ok(format!(
         "filter: pipeline {:?} kept {}/{} images",
         report.pipeline, report.kept, report.input
@@ -67,7 +75,10 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<Str
 }
 
 /// The entities stage 4 kept.
-pub(crate) fn load_filtered(dir: &PlaceDir, spec: &PlaceSpec) -> Result<Vec<ImageEntity>, EngineError> {
+pub(crate) fn load_filtered(
+    dir: &PlaceDir,
+    spec: &PlaceSpec,
+) -> Result<Vec<ImageEntity>, EngineError> {
     let path = dir.cache("filtered.json");
     if !path.exists() {
         return Err(EngineError::Place {

@@ -88,7 +88,9 @@ fn decode_jpeg(bytes: &[u8]) -> Result<Rgb8Image, String> {
     use zune_core::options::DecoderOptions;
     let options = DecoderOptions::default().jpeg_set_out_colorspace(ColorSpace::RGB);
     let mut d = zune_jpeg::JpegDecoder::new_with_options(bytes, options);
-    let data = d.decode().map_err(|e| format!("JPEG does not decode: {e:?}"))?;
+    let data = d
+        .decode()
+        .map_err(|e| format!("JPEG does not decode: {e:?}"))?;
     let info = d.info().ok_or("JPEG has no header")?;
     Rgb8Image::new(u32::from(info.width), u32::from(info.height), data).map_err(|e| e.to_string())
 }
@@ -113,13 +115,25 @@ fn download(ctx: &Ctx<'_>, e: &ImageEntity) -> Result<Vec<u8>, ImageError> {
         .ok_or_else(|| fail("thumb_2048_url is missing"))?;
     match ctx.client.get(Service::Cdn, &url, &[], &classify_jpeg) {
         Ok(r) => Ok(r.body),
-        Err(HttpError::Permanent { status: Some(403), .. }) => {
+        Err(HttpError::Permanent {
+            status: Some(403), ..
+        }) => {
             let token = ctx.token("images").map_err(ImageError::Engine)?;
-            let req = image_request(&ctx.endpoints(), token, &e.id, &[ImageField::Id, ImageField::Thumb2048Url])
-                .map_err(|err| fail(err.to_string()))?;
+            let req = image_request(
+                &ctx.endpoints(),
+                token,
+                &e.id,
+                &[ImageField::Id, ImageField::Thumb2048Url],
+            )
+            .map_err(|err| fail(err.to_string()))?;
             let resp = ctx
                 .client
-                .get(Service::Graph, &req.url(), &req.headers, &classify_mapillary)
+                .get(
+                    Service::Graph,
+                    &req.url(),
+                    &req.headers,
+                    &classify_mapillary,
+                )
                 .map_err(ImageError::Http)?;
             let fresh = parse_image(resp.status, &resp.body, Some(&e.id))
                 .map_err(|err| fail(format!("refreshing the thumbnail URL: {err}")))?;
@@ -144,10 +158,16 @@ fn chunk_id(e: &ImageEntity) -> Value {
 
 /// A finite number, or `null` (strict JSON).
 fn num(v: Option<f64>) -> Value {
-    v.filter(|x| x.is_finite()).map_or(Value::Null, |x| json!(x))
+    v.filter(|x| x.is_finite())
+        .map_or(Value::Null, |x| json!(x))
 }
 
-fn process(ctx: &Ctx<'_>, dir: &PlaceDir, e: &ImageEntity, b: &Boundary) -> Result<bool, ImageError> {
+fn process(
+    ctx: &Ctx<'_>,
+    dir: &PlaceDir,
+    e: &ImageEntity,
+    b: &Boundary,
+) -> Result<bool, ImageError> {
     let img_path = dir.image(&e.id);
     let view_path = dir.view(&e.id);
     if img_path.exists() && view_path.exists() {
@@ -157,8 +177,8 @@ fn process(ctx: &Ctx<'_>, dir: &PlaceDir, e: &ImageEntity, b: &Boundary) -> Resu
     let pose = Pose::from_entity(e, &b.projection()).map_err(|err| fail(err.to_string()))?;
     let bytes = download(ctx, e)?;
     let rgb = decode_jpeg(&bytes).map_err(fail)?;
-    let (out, mut camera) =
-        undistort_and_scale(&rgb, &model, ctx.config.images.max_size).map_err(|err| fail(err.to_string()))?;
+    let (out, mut camera) = undistort_and_scale(&rgb, &model, ctx.config.images.max_size)
+        .map_err(|err| fail(err.to_string()))?;
     let jpeg = encode_jpeg(&out, ctx.config.images.quality).map_err(fail)?;
     let name = format!("{}_undistorted", e.id);
     camera.id = name.clone();
@@ -201,18 +221,26 @@ fn process(ctx: &Ctx<'_>, dir: &PlaceDir, e: &ImageEntity, b: &Boundary) -> Resu
 
 /// Runs stage 6; returns its summary line and how many images failed for
 /// good in this run (so the keyframes can be chosen again without them).
-pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec, b: &Boundary) -> Result<(String, usize), EngineError> {
+pub(crate) fn run(
+    ctx: &Ctx<'_>,
+    dir: &PlaceDir,
+    spec: &PlaceSpec,
+    b: &Boundary,
+) -> Result<(String, usize), EngineError> {
     let kf = keyframes::load(dir, spec)?;
     let filtered = load_filtered(dir, spec)?;
     let by_id: BTreeMap<&str, &ImageEntity> = filtered.iter().map(|e| (e.id.as_str(), e)).collect();
     let ids: Vec<&str> = kf.ids().into_iter().collect();
     fsio::create_dir(&dir.images())?;
     fsio::create_dir(&dir.cache("views"))?;
-    ctx.progress.begin(&spec.name, Stage::Images, ids.len() as u64);
+    ctx.progress
+        .begin(&spec.name, Stage::Images, ids.len() as u64);
     let results = parallel_map(&ids, ctx.config.limits.concurrency, ctx.stop, |id| {
         let r = match by_id.get(id) {
             Some(e) => process(ctx, dir, e, b),
-            None => Err(fail("keyframe is not among the filtered images (stale keyframes.json?)")),
+            None => Err(fail(
+                "keyframe is not among the filtered images (stale keyframes.json?)",
+            )),
         };
         ctx.progress.advance(1);
         r
@@ -227,7 +255,9 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec, b: &Boundary)
             }
             Some(Ok(false)) => already += 1,
             Some(Err(ImageError::Engine(e))) => return Err(e),
-            Some(Err(ImageError::Http(h))) if matches!(h, HttpError::Fatal { .. } | HttpError::Stopped { .. }) => {
+            Some(Err(ImageError::Http(h)))
+                if matches!(h, HttpError::Fatal { .. } | HttpError::Stopped { .. }) =>
+            {
                 return Err(EngineError::Http(h))
             }
             Some(Err(ImageError::Http(h))) => {
@@ -256,7 +286,10 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec, b: &Boundary)
 
 /// The stored view records of the current keyframes, by sequence, in
 /// capture order.
-pub(crate) fn load_views(dir: &PlaceDir, spec: &PlaceSpec) -> Result<BTreeMap<String, Vec<ViewRecord>>, EngineError> {
+pub(crate) fn load_views(
+    dir: &PlaceDir,
+    spec: &PlaceSpec,
+) -> Result<BTreeMap<String, Vec<ViewRecord>>, EngineError> {
     let kf = keyframes::load(dir, spec)?;
     let mut out = BTreeMap::new();
     for (seq, ids) in &kf.sequences {
@@ -276,7 +309,11 @@ pub(crate) fn load_views(dir: &PlaceDir, spec: &PlaceSpec) -> Result<BTreeMap<St
 
 /// Writes `dump.json` and `image_metadata_filtered_processed.parquet`, and
 /// removes images and records that are not (or no longer) keyframes.
-pub(crate) fn write_dump(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<(), EngineError> {
+pub(crate) fn write_dump(
+    ctx: &Ctx<'_>,
+    dir: &PlaceDir,
+    spec: &PlaceSpec,
+) -> Result<(), EngineError> {
     let kf = keyframes::load(dir, spec)?;
     let wanted: BTreeSet<&str> = kf.ids();
     for name in fsio::list_files(&dir.images())? {
@@ -309,11 +346,17 @@ pub(crate) fn write_dump(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Res
     }
     ctx.write(&dir.path("dump.json"), &to_json(&Value::Object(dump)))?;
     let filtered = load_filtered(dir, spec)?;
-    let rows: Vec<ImageEntity> = filtered.into_iter().filter(|e| processed.contains(&e.id)).collect();
+    let rows: Vec<ImageEntity> = filtered
+        .into_iter()
+        .filter(|e| processed.contains(&e.id))
+        .collect();
     let table = tables::image_metadata(&rows, true).map_err(|e| EngineError::Data {
         path: dir.path("image_metadata_filtered_processed.parquet"),
         message: e.to_string(),
     })?;
-    ctx.write(&dir.path("image_metadata_filtered_processed.parquet"), &table.to_parquet())?;
+    ctx.write(
+        &dir.path("image_metadata_filtered_processed.parquet"),
+        &table.to_parquet(),
+    )?;
     Ok(())
 }

@@ -17,7 +17,9 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use mapit_mapillary::graph::ImageEntity;
-use mapit_mapillary::keyframes::{group_by_sequence, select_keyframes, KeyframeOptions, Metric, NanPolicy};
+use mapit_mapillary::keyframes::{
+    group_by_sequence, select_keyframes, KeyframeOptions, Metric, NanPolicy,
+};
 use serde::{Deserialize, Serialize};
 
 use super::filter::load_filtered;
@@ -40,16 +42,29 @@ pub(crate) struct Keyframes {
 
 impl Keyframes {
     pub(crate) fn ids(&self) -> BTreeSet<&str> {
-        self.sequences.values().flatten().map(String::as_str).collect()
+        self.sequences
+            .values()
+            .flatten()
+            .map(String::as_str)
+            .collect()
     }
 }
 
 /// Runs stage 5; returns its summary line.
-pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec, b: &Boundary) -> Result<String, EngineError> {
+pub(crate) fn run(
+    ctx: &Ctx<'_>,
+    dir: &PlaceDir,
+    spec: &PlaceSpec,
+    b: &Boundary,
+) -> Result<String, EngineError> {
     let filtered = load_filtered(dir, spec)?;
     let lost: BTreeSet<String> = dir.permanent_failures(Stage::Images)?.into_iter().collect();
-    let usable: Vec<ImageEntity> = filtered.into_iter().filter(|e| !lost.contains(&e.id)).collect();
-    ctx.progress.begin(&spec.name, Stage::Keyframes, usable.len() as u64);
+    let usable: Vec<ImageEntity> = filtered
+        .into_iter()
+        .filter(|e| !lost.contains(&e.id))
+        .collect();
+    ctx.progress
+        .begin(&spec.name, Stage::Keyframes, usable.len() as u64);
     let projection = b.projection();
     let opts = KeyframeOptions {
         min_dist: ctx.config.keyframes.min_dist_m,
@@ -65,9 +80,17 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec, b: &Boundary)
             let e = &usable[i];
             let pos = super::metadata::position(e);
             let alt = e.computed_altitude.filter(|a| a.is_finite());
-            let p = match (e.computed_geometry.as_ref().and_then(|g| g.lon_lat()).or(pos), alt) {
+            let p = match (
+                e.computed_geometry
+                    .as_ref()
+                    .and_then(|g| g.lon_lat())
+                    .or(pos),
+                alt,
+            ) {
                 (Some((lon, lat)), Some(alt)) => projection.project(lat, lon, alt),
-                (Some((lon, lat)), None) => projection.project(lat, lon, 0.0).map(|_| [f64::NAN; 3]),
+                (Some((lon, lat)), None) => {
+                    projection.project(lat, lon, 0.0).map(|_| [f64::NAN; 3])
+                }
                 _ => Ok([f64::NAN; 3]),
             };
             match p {
@@ -83,7 +106,10 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec, b: &Boundary)
         }
         let keep = select_keyframes(&positions, &opts);
         if !keep.is_empty() {
-            sequences.insert(seq.to_owned(), keep.into_iter().map(|i| ids[i].clone()).collect::<Vec<_>>());
+            sequences.insert(
+                seq.to_owned(),
+                keep.into_iter().map(|i| ids[i].clone()).collect::<Vec<_>>(),
+            );
         }
     }
     ctx.progress.advance(usable.len() as u64);

@@ -122,7 +122,11 @@ fn plan(ctx: &Ctx<'_>, b: &Bbox, points: &[KeptPoint]) -> Vec<Cell> {
         let full = pts.len() > m.presplit_points.min(m.search_limit as usize);
         if cell.depth < m.max_depth && (cell.area() > m.max_cell_area_deg2 || full) {
             for child in cell.children() {
-                let inside = pts.iter().copied().filter(|p| child.contains(p.lon, p.lat)).collect();
+                let inside = pts
+                    .iter()
+                    .copied()
+                    .filter(|p| child.contains(p.lon, p.lat))
+                    .collect();
                 stack.push((child, inside));
             }
         } else {
@@ -180,13 +184,16 @@ fn search(
         limit: Some(ctx.config.metadata.search_limit),
         ..ImageSearch::default()
     };
-    let req = image_search_request(&ctx.endpoints(), token, &s, &MIA_IMAGE_FIELDS).map_err(|e| {
-        EngineError::Place {
-            place: String::new(),
-            message: format!("search cell {}: {e}", cell.key),
-        }
-    })?;
-    let resp = ctx.client.get(Service::Graph, &req.url(), &req.headers, &classify_list)?;
+    let req =
+        image_search_request(&ctx.endpoints(), token, &s, &MIA_IMAGE_FIELDS).map_err(|e| {
+            EngineError::Place {
+                place: String::new(),
+                message: format!("search cell {}: {e}", cell.key),
+            }
+        })?;
+    let resp = ctx
+        .client
+        .get(Service::Graph, &req.url(), &req.headers, &classify_list)?;
     let list = parse_image_list(resp.status, &resp.body).map_err(|e| EngineError::Data {
         path: path.clone(),
         message: e.to_string(),
@@ -195,7 +202,11 @@ fn search(
     Ok((list, true))
 }
 
-fn fetch_entity(ctx: &Ctx<'_>, dir: &PlaceDir, id: &str) -> Result<(ImageEntity, bool), EngineError> {
+fn fetch_entity(
+    ctx: &Ctx<'_>,
+    dir: &PlaceDir,
+    id: &str,
+) -> Result<(ImageEntity, bool), EngineError> {
     let path = dir.cache("entities").join(format!("{id}.json"));
     if let Some(bytes) = fsio::read_optional(&path)? {
         if let Ok(e) = parse_image(200, &bytes, Some(id)) {
@@ -203,9 +214,11 @@ fn fetch_entity(ctx: &Ctx<'_>, dir: &PlaceDir, id: &str) -> Result<(ImageEntity,
         }
     }
     let token = ctx.token("metadata")?;
-    let req = image_request(&ctx.endpoints(), token, id, &MIA_IMAGE_FIELDS).map_err(|e| EngineError::Place {
-        place: String::new(),
-        message: e.to_string(),
+    let req = image_request(&ctx.endpoints(), token, id, &MIA_IMAGE_FIELDS).map_err(|e| {
+        EngineError::Place {
+            place: String::new(),
+            message: e.to_string(),
+        }
     })?;
     let want = id.to_owned();
     let classify = move |r: &Response| match classify_mapillary(r) {
@@ -215,7 +228,9 @@ fn fetch_entity(ctx: &Ctx<'_>, dir: &PlaceDir, id: &str) -> Result<(ImageEntity,
         },
         v => v,
     };
-    let resp = ctx.client.get(Service::Graph, &req.url(), &req.headers, &classify)?;
+    let resp = ctx
+        .client
+        .get(Service::Graph, &req.url(), &req.headers, &classify)?;
     let e = parse_image(resp.status, &resp.body, Some(id)).map_err(|e| EngineError::Data {
         path: path.clone(),
         message: e.to_string(),
@@ -233,17 +248,22 @@ pub(crate) fn position(e: &ImageEntity) -> Option<(f64, f64)> {
 }
 
 /// Runs stage 3; returns its summary line.
-pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec, b: &Boundary) -> Result<String, EngineError> {
-    let points: Vec<KeptPoint> = read_json_optional(&dir.cache("points_kept.json"))?.ok_or_else(|| {
-        EngineError::Place {
+pub(crate) fn run(
+    ctx: &Ctx<'_>,
+    dir: &PlaceDir,
+    spec: &PlaceSpec,
+    b: &Boundary,
+) -> Result<String, EngineError> {
+    let points: Vec<KeptPoint> =
+        read_json_optional(&dir.cache("points_kept.json"))?.ok_or_else(|| EngineError::Place {
             place: spec.name.clone(),
             message: "cache/points_kept.json is missing: run stage 2 (points) first".into(),
-        }
-    })?;
+        })?;
     fsio::create_dir(&dir.cache("search"))?;
     let dates = date_bounds(ctx)?;
     let mut todo = plan(ctx, &b.bbox, &points);
-    ctx.progress.begin(&spec.name, Stage::Metadata, todo.len() as u64);
+    ctx.progress
+        .begin(&spec.name, Stage::Metadata, todo.len() as u64);
     let mut found: BTreeMap<String, Vec<ImageEntity>> = BTreeMap::new();
     let (mut searched, mut fetched, mut splits) = (0usize, 0usize, 0usize);
     let limit = ctx.config.metadata.search_limit as usize;
@@ -291,7 +311,9 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec, b: &Boundary)
         .into_iter()
         .filter(|id| !by_id.contains_key(id))
         .collect();
-    let results = parallel_map(&missing, ctx.config.limits.concurrency, ctx.stop, |id| fetch_entity(ctx, dir, id));
+    let results = parallel_map(&missing, ctx.config.limits.concurrency, ctx.stop, |id| {
+        fetch_entity(ctx, dir, id)
+    });
     let mut failed = 0;
     for (id, r) in missing.iter().zip(results) {
         match r {
@@ -328,7 +350,10 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec, b: &Boundary)
 }
 
 /// The entities stage 3 kept.
-pub(crate) fn load_entities(dir: &PlaceDir, spec: &PlaceSpec) -> Result<Vec<ImageEntity>, EngineError> {
+pub(crate) fn load_entities(
+    dir: &PlaceDir,
+    spec: &PlaceSpec,
+) -> Result<Vec<ImageEntity>, EngineError> {
     let path = dir.cache("entities.json");
     if !path.exists() {
         return Err(EngineError::Place {

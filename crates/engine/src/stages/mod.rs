@@ -7,13 +7,13 @@
 //! stage's own checkpoints end.
 
 pub mod bev;
+pub mod filter;
 pub mod images;
 pub mod keyframes;
 pub mod metadata;
 pub mod places;
 pub mod points;
 pub mod split;
-pub mod filter;
 
 use std::path::Path;
 
@@ -115,14 +115,13 @@ impl std::fmt::Display for Stage {
     }
 }
 
-/// Takes one place through `stages`. On error the report so far comes back
-/// with the error.
+/// Takes one place through `stages`: the report, and how it ended.
 pub(crate) fn run_place(
     ctx: &Ctx<'_>,
     out: &Path,
     spec: &PlaceSpec,
     stages: &[Stage],
-) -> Result<PlaceReport, (PlaceReport, EngineError)> {
+) -> (PlaceReport, Result<(), EngineError>) {
     let dir = PlaceDir::new(out.join(spec.dir_name()));
     let mut report = PlaceReport {
         name: spec.name.clone(),
@@ -135,23 +134,21 @@ pub(crate) fn run_place(
     let result = run_stages(ctx, &dir, spec, stages, &mut report);
     // Whatever happened, failed.jsonl reflects the records (unless the run
     // is being stopped: then the next run rebuilds it).
+    let mut result = result;
     if !ctx.stopped() && dir.root.exists() {
         match dir.write_failed_jsonl(ctx) {
             Ok(n) => report.failed = n,
-            Err(e) if result.is_ok() => return Err((report, e)),
+            Err(e) if result.is_ok() => result = Err(e),
             Err(_) => {}
         }
     }
     report.kept_pairs = split::count_pairs(&dir).unwrap_or(0);
-    match result {
-        Ok(()) => Ok(report),
-        Err(e) => {
-            let text = ctx.redactor.apply(&e.to_string());
-            ctx.note(&format!("error: {}: {text}", spec.name));
-            report.error = Some(text);
-            Err((report, e))
-        }
+    if let Err(e) = &result {
+        let text = ctx.redactor.apply(&e.to_string());
+        ctx.note(&format!("error: {}: {text}", spec.name));
+        report.error = Some(text);
     }
+    (report, result)
 }
 
 fn run_stages(
@@ -167,7 +164,11 @@ fn run_stages(
     let has = |s: Stage| stages.contains(&s);
     let mut t0 = std::time::Instant::now();
     let mut summary = |ctx: &Ctx<'_>, line: String| {
-        let line = format!("{} ({:.2} s)", ctx.redactor.apply(&line), t0.elapsed().as_secs_f64());
+        let line = format!(
+            "{} ({:.2} s)",
+            ctx.redactor.apply(&line),
+            t0.elapsed().as_secs_f64()
+        );
         t0 = std::time::Instant::now();
         ctx.progress.end(&line);
         report.summaries.push(line);

@@ -64,8 +64,14 @@ impl Boundary {
 fn query_entry(spec: &PlaceSpec) -> serde_json::Map<String, Value> {
     let mut m = serde_json::Map::new();
     m.insert("name".into(), json!(spec.name));
-    m.insert("state".into(), json!(spec.state.clone().unwrap_or_default()));
-    m.insert("country".into(), json!(spec.country.clone().unwrap_or_default()));
+    m.insert(
+        "state".into(),
+        json!(spec.state.clone().unwrap_or_default()),
+    );
+    m.insert(
+        "country".into(),
+        json!(spec.country.clone().unwrap_or_default()),
+    );
     m.insert("bound_type".into(), json!(spec.bound.mia_name()));
     match &spec.bound {
         Bound::CustomBbox(b) => {
@@ -93,7 +99,11 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<Str
         check_same_query(&existing, spec, &path)?;
         load(dir, spec)?;
         ctx.progress.advance(1);
-        return Ok(format!("places: {} boundary reused from {}", spec.name, path.display()));
+        return Ok(format!(
+            "places: {} boundary reused from {}",
+            spec.name,
+            path.display()
+        ));
     }
     let mut entry = query_entry(spec);
     let mut mapit = serde_json::Map::new();
@@ -120,14 +130,16 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<Str
                         place: spec.name.clone(),
                         message: "Nominatim's answer has no geojson outline (asked with polygon_geojson=1)".into(),
                     })?;
-                    let polys = Polygon::from_geojson(&geometry).map_err(|e| EngineError::Place {
-                        place: spec.name.clone(),
-                        message: format!("Nominatim's outline: {e}"),
-                    })?;
+                    let polys =
+                        Polygon::from_geojson(&geometry).map_err(|e| EngineError::Place {
+                            place: spec.name.clone(),
+                            message: format!("Nominatim's outline: {e}"),
+                        })?;
                     if polys.is_empty() {
                         return Err(EngineError::Place {
                             place: spec.name.clone(),
-                            message: "Nominatim's outline has no polygon (a point or line place?)".into(),
+                            message: "Nominatim's outline has no polygon (a point or line place?)"
+                                .into(),
                         });
                     }
                     entry.insert(
@@ -139,14 +151,19 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<Str
                     nb
                 }
                 Bound::CustomSize { side_km } => {
-                    mapit.insert("custom_size_meaning".into(), json!("side of the square, km"));
+                    mapit.insert(
+                        "custom_size_meaning".into(),
+                        json!("side of the square, km"),
+                    );
                     let (cx, cy) = ((nb.west + nb.east) / 2.0, (nb.south + nb.north) / 2.0);
                     let half = side_km / 2.0;
                     let dlon = half / (111.32 * cy.to_radians().cos());
                     let dlat = half / 111.32;
-                    Bbox::new(cx - dlon, cy - dlat, cx + dlon, cy + dlat).map_err(|e| EngineError::Place {
-                        place: spec.name.clone(),
-                        message: format!("custom_size box: {e}"),
+                    Bbox::new(cx - dlon, cy - dlat, cx + dlon, cy + dlat).map_err(|e| {
+                        EngineError::Place {
+                            place: spec.name.clone(),
+                            message: format!("custom_size box: {e}"),
+                        }
                     })?
                 }
                 _ => nb,
@@ -163,7 +180,11 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<Str
     ))
 }
 
-fn check_same_query(existing: &Value, spec: &PlaceSpec, path: &std::path::Path) -> Result<(), EngineError> {
+fn check_same_query(
+    existing: &Value,
+    spec: &PlaceSpec,
+    path: &std::path::Path,
+) -> Result<(), EngineError> {
     let want = query_entry(spec);
     for (k, v) in &want {
         let have = existing.get(k).unwrap_or(&Value::Null);
@@ -195,11 +216,16 @@ pub(crate) fn load(dir: &PlaceDir, spec: &PlaceSpec) -> Result<Boundary, EngineE
         message: m,
     };
     let b = &v["bbox"];
-    let num = |k: &str| b[k].as_f64().ok_or_else(|| bad(format!("bbox.{k} is not a number")));
+    let num = |k: &str| {
+        b[k].as_f64()
+            .ok_or_else(|| bad(format!("bbox.{k} is not a number")))
+    };
     let bbox = Bbox::new(num("west")?, num("south")?, num("east")?, num("north")?)
         .map_err(|e| bad(e.to_string()))?;
     let polygons = match v.get("shape") {
-        Some(shape) if !shape.is_null() => Some(Polygon::from_geojson(shape).map_err(|e| bad(format!("shape: {e}")))?),
+        Some(shape) if !shape.is_null() => {
+            Some(Polygon::from_geojson(shape).map_err(|e| bad(format!("shape: {e}")))?)
+        }
         _ => None,
     };
     Ok(Boundary { bbox, polygons })
@@ -210,7 +236,11 @@ fn nominatim_bbox(place: &Value) -> Option<Bbox> {
     let bb = place.get("boundingbox")?.as_array()?;
     let v: Vec<f64> = bb
         .iter()
-        .map(|x| x.as_str().and_then(|s| s.trim().parse().ok()).or_else(|| x.as_f64()))
+        .map(|x| {
+            x.as_str()
+                .and_then(|s| s.trim().parse().ok())
+                .or_else(|| x.as_f64())
+        })
         .collect::<Option<_>>()?;
     match v.as_slice() {
         [s, n, w, e] => Bbox::new(*w, *s, *e, *n).ok(),
@@ -244,8 +274,14 @@ fn nominatim(ctx: &Ctx<'_>, spec: &PlaceSpec, shape: bool) -> Result<Value, Engi
     if let Some(c) = &spec.country {
         q.push_str(&format!("&country={}", encode(c)));
     }
-    q.push_str(&format!("&format=json&limit=1&polygon_geojson={}", u8::from(shape)));
-    let url = format!("{}/search?{q}", ctx.config.services.nominatim.trim_end_matches('/'));
+    q.push_str(&format!(
+        "&format=json&limit=1&polygon_geojson={}",
+        u8::from(shape)
+    ));
+    let url = format!(
+        "{}/search?{q}",
+        ctx.config.services.nominatim.trim_end_matches('/')
+    );
     let classify = |r: &crate::http::Response| match classify_plain(r) {
         Verdict::Accept => match serde_json::from_slice::<Value>(&r.body) {
             Ok(Value::Array(_)) => Verdict::Accept,
@@ -269,8 +305,14 @@ fn nominatim(ctx: &Ctx<'_>, spec: &PlaceSpec, shape: bool) -> Result<Value, Engi
             message: format!(
                 "Nominatim found no place for city={:?}{}{}",
                 spec.name,
-                spec.state.as_ref().map(|s| format!(", state={s:?}")).unwrap_or_default(),
-                spec.country.as_ref().map(|s| format!(", country={s:?}")).unwrap_or_default()
+                spec.state
+                    .as_ref()
+                    .map(|s| format!(", state={s:?}"))
+                    .unwrap_or_default(),
+                spec.country
+                    .as_ref()
+                    .map(|s| format!(", country={s:?}"))
+                    .unwrap_or_default()
             ),
         }),
     }

@@ -14,7 +14,7 @@
 //! columns) and `cache/points_kept.json` (the ids and positions that
 //! survive the pushed-down filters, which the metadata stage plans with).
 
-use mapit_mapillary::filters::{Column, Columns, Cell, FilterFn, Pipeline};
+use mapit_mapillary::filters::{Cell, Column, Columns, FilterFn, Pipeline};
 use mapit_mapillary::mvt::{dedup_image_points, ImagePoint, ImagePoints};
 use mapit_mapillary::request::coverage_tile;
 use mapit_mapillary::tiles::{self, Tile, COVERAGE_ZOOM};
@@ -55,7 +55,9 @@ pub(crate) fn place_tiles(b: &Boundary) -> Result<Vec<Tile>, tiles::TileError> {
                 bb.north - EDGE_TOLERANCE_DEG,
             );
             match shrunk {
-                Ok(s) if (s.west <= s.east) == (bb.west <= bb.east) => tiles::tiles_in_bbox(&s, COVERAGE_ZOOM)?,
+                Ok(s) if (s.west <= s.east) == (bb.west <= bb.east) => {
+                    tiles::tiles_in_bbox(&s, COVERAGE_ZOOM)?
+                }
                 _ => tiles::tiles_in_bbox(&bb, COVERAGE_ZOOM)?,
             }
         }
@@ -112,11 +114,16 @@ fn classify_tile(tile: Tile) -> impl Fn(&Response) -> Verdict {
 }
 
 fn tile_cache(dir: &PlaceDir, t: Tile) -> std::path::PathBuf {
-    dir.cache("tiles").join(format!("{}_{}_{}.mvt", t.z, t.x, t.y))
+    dir.cache("tiles")
+        .join(format!("{}_{}_{}.mvt", t.z, t.x, t.y))
 }
 
 /// Fetches (or reads from the cache) one tile and decodes its points.
-fn tile_points(ctx: &Ctx<'_>, dir: &PlaceDir, tile: Tile) -> Result<(ImagePoints, bool), EngineError> {
+fn tile_points(
+    ctx: &Ctx<'_>,
+    dir: &PlaceDir,
+    tile: Tile,
+) -> Result<(ImagePoints, bool), EngineError> {
     let path = tile_cache(dir, tile);
     if let Some(bytes) = fsio::read_optional(&path)? {
         if let Ok(p) = ImagePoints::from_tile_bytes(&bytes, tile) {
@@ -129,9 +136,12 @@ fn tile_points(ctx: &Ctx<'_>, dir: &PlaceDir, tile: Tile) -> Result<(ImagePoints
         place: String::new(),
         message: e.to_string(),
     })?;
-    let resp = ctx
-        .client
-        .get(Service::Tiles, &req.url(), &req.headers, &classify_tile(tile))?;
+    let resp = ctx.client.get(
+        Service::Tiles,
+        &req.url(),
+        &req.headers,
+        &classify_tile(tile),
+    )?;
     let points = ImagePoints::from_tile_bytes(&resp.body, tile).map_err(|e| EngineError::Data {
         path: path.clone(),
         message: e.to_string(),
@@ -141,13 +151,19 @@ fn tile_points(ctx: &Ctx<'_>, dir: &PlaceDir, tile: Tile) -> Result<(ImagePoints
 }
 
 /// Runs stage 2; returns its summary line.
-pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec, b: &Boundary) -> Result<String, EngineError> {
+pub(crate) fn run(
+    ctx: &Ctx<'_>,
+    dir: &PlaceDir,
+    spec: &PlaceSpec,
+    b: &Boundary,
+) -> Result<String, EngineError> {
     let tiles = place_tiles(b).map_err(|e| EngineError::Place {
         place: spec.name.clone(),
         message: format!("tiles: {e}"),
     })?;
     fsio::create_dir(&dir.cache("tiles"))?;
-    ctx.progress.begin(&spec.name, Stage::Points, tiles.len() as u64);
+    ctx.progress
+        .begin(&spec.name, Stage::Points, tiles.len() as u64);
     // Decoding a city's tiles again is the slow part of a rerun; a stamp of
     // the inputs (tiles and pushed-down filters) written after the outputs
     // says the outputs are current.
@@ -163,7 +179,8 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec, b: &Boundary)
         "bbox": [b.bbox.west, b.bbox.south, b.bbox.east, b.bbox.north],
     });
     let stamp_path = dir.cache("points_stamp.json");
-    let outputs_there = dir.path("image_points.parquet").exists() && dir.cache("points_kept.json").exists();
+    let outputs_there =
+        dir.path("image_points.parquet").exists() && dir.cache("points_kept.json").exists();
     if outputs_there && dir.failures(Stage::Points)?.is_empty() {
         if let Some(old) = crate::state::read_json_optional::<serde_json::Value>(&stamp_path)? {
             if old == stamp {
@@ -197,7 +214,10 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec, b: &Boundary)
         }
     }
     let decoded = all.len();
-    let inside: Vec<ImagePoint> = all.into_iter().filter(|p| b.contains(p.lon, p.lat)).collect();
+    let inside: Vec<ImagePoint> = all
+        .into_iter()
+        .filter(|p| b.contains(p.lon, p.lat))
+        .collect();
     let clipped = decoded - inside.len();
     let unique = dedup_image_points(inside);
     let duplicates = decoded - clipped - unique.len();

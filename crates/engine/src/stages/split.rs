@@ -39,8 +39,19 @@ fn mix(mut z: u64) -> u64 {
 
 /// Assigns each point (east, north in metres) a split index, or `None`
 /// when it is left out by the buffer. Deterministic in its inputs.
-pub fn assign(points: &[[f64; 2]], fractions: [f64; 3], block_m: f64, buffer_m: f64, seed: u64) -> Vec<Option<usize>> {
-    let block = |p: &[f64; 2]| ((p[0] / block_m).floor() as i64, (p[1] / block_m).floor() as i64);
+pub fn assign(
+    points: &[[f64; 2]],
+    fractions: [f64; 3],
+    block_m: f64,
+    buffer_m: f64,
+    seed: u64,
+) -> Vec<Option<usize>> {
+    let block = |p: &[f64; 2]| {
+        (
+            (p[0] / block_m).floor() as i64,
+            (p[1] / block_m).floor() as i64,
+        )
+    };
     let mut blocks: BTreeMap<(i64, i64), Vec<usize>> = BTreeMap::new();
     for (i, p) in points.iter().enumerate() {
         blocks.entry(block(p)).or_default().push(i);
@@ -124,14 +135,20 @@ pub(crate) fn count_pairs(dir: &PlaceDir) -> Result<usize, EngineError> {
 }
 
 /// Runs stage 8; returns its summary line.
-pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec, b: &Boundary) -> Result<String, EngineError> {
+pub(crate) fn run(
+    ctx: &Ctx<'_>,
+    dir: &PlaceDir,
+    spec: &PlaceSpec,
+    b: &Boundary,
+) -> Result<String, EngineError> {
     let pairs = pair_ids(dir)?;
     let views: Vec<_> = load_views(dir, spec)?
         .into_values()
         .flatten()
         .filter(|v| pairs.contains(&v.id))
         .collect();
-    ctx.progress.begin(&spec.name, Stage::Split, views.len() as u64);
+    ctx.progress
+        .begin(&spec.name, Stage::Split, views.len() as u64);
     let projection = b.projection();
     let points: Vec<[f64; 2]> = views
         .iter()
@@ -176,7 +193,11 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec, b: &Boundary)
 }
 
 /// Merges every place's `split.json` into `<out>/splits.json`.
-pub(crate) fn write_combined(ctx: &Ctx<'_>, out: &Path, places: &[PlaceSpec]) -> Result<(), EngineError> {
+pub(crate) fn write_combined(
+    ctx: &Ctx<'_>,
+    out: &Path,
+    places: &[PlaceSpec],
+) -> Result<(), EngineError> {
     let mut merged: BTreeMap<String, serde_json::Map<String, Value>> = SPLITS
         .iter()
         .map(|s| ((*s).to_owned(), serde_json::Map::new()))
@@ -220,13 +241,21 @@ mod tests {
             for (sj, pj) in &kept[i + 1..] {
                 if si != sj {
                     let d = ((pi[0] - pj[0]).powi(2) + (pi[1] - pj[1]).powi(2)).sqrt();
-                    assert!(d >= 158.4, "{pi:?} and {pj:?} in different splits are {d} m apart");
+                    assert!(
+                        d >= 158.4,
+                        "{pi:?} and {pj:?} in different splits are {d} m apart"
+                    );
                 }
             }
         }
         // Before the buffer, blocks hit the shares closely (100 blocks).
         let raw = assign(&pts, [0.8, 0.1, 0.1], 200.0, 0.0, 3);
         let count = |k| raw.iter().filter(|s| **s == Some(k)).count() as f64 / pts.len() as f64;
-        assert!((count(0) - 0.8).abs() < 0.02 && (count(1) - 0.1).abs() < 0.02, "{} {}", count(0), count(1));
+        assert!(
+            (count(0) - 0.8).abs() < 0.02 && (count(1) - 0.1).abs() < 0.02,
+            "{} {}",
+            count(0),
+            count(1)
+        );
     }
 }

@@ -70,7 +70,10 @@ pub struct Capture {
 
 impl Progress for Capture {
     fn begin(&self, place: &str, stage: Stage, total: u64) {
-        self.lines.lock().unwrap().push(format!("begin {place} {stage} {total}"));
+        self.lines
+            .lock()
+            .unwrap()
+            .push(format!("begin {place} {stage} {total}"));
     }
     fn advance(&self, _: u64) {}
     fn end(&self, summary: &str) {
@@ -85,7 +88,12 @@ impl Progress for Capture {
 }
 
 pub fn engine(c: &Config, out: &Path) -> Engine {
-    Engine::new(c.clone(), out.to_path_buf(), Some(Token::new(TOKEN).unwrap())).unwrap()
+    Engine::new(
+        c.clone(),
+        out.to_path_buf(),
+        Some(Token::new(TOKEN).unwrap()),
+    )
+    .unwrap()
 }
 
 pub fn run(c: &Config, out: &Path) -> RunReport {

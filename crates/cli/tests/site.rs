@@ -1,0 +1,412 @@
+//! `mapit site` end to end: a small dataset in MIA's layout (real masks
+//! rendered over the Helsinki extract, real photos from Lund, a dump.json,
+//! a metadata table, a split file, and two broken samples), the site built
+//! from it, checked here for files, escaping, sizes, idempotence and stale
+//! files, and then in headless Chromium (`tests/site/check-site.mjs`) for
+//! console errors, broken links and images, over HTTP and `file://`.
+//!
+//! The dataset is made here because `mapit curate` cannot make one offline
+//! yet; once it can, this test can take its output instead.
+
+mod common;
+use common::{fixtures, mapit, tmp};
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use mapit_bev::{visibility_mask, BevRenderer, Style};
+use mapit_core::mask::{MASK_SIZE, NUM_CLASSES};
+use mapit_core::npy::{encode, Dtype};
+use mapit_core::{BevClass, BevMask, Pose, VisibilityMask};
+use mapit_table::{Column, Table};
+
+/// A make that would run script if a page printed it as HTML.
+const HOSTILE_MAKE: &str = "<script>alert(\"make\")</script>";
+/// A place whose name needs escaping in HTML and in file names.
+const ODD_PLACE: &str = "espoo & <co>";
+
+struct Made {
+    dataset: PathBuf,
+    /// Per place, the ids that must get pages, with their masks.
+    good: BTreeMap<String, Vec<(String, BevMask, VisibilityMask)>>,
+    corrupt_jpeg: PathBuf,
+    missing_mask: PathBuf,
+}
+
+/// Renders masks for poses along central Helsinki streets and writes a
+/// dataset in MIA's layout.
+fn make_dataset(root: &Path) -> Made {
+    let osm = std::fs::read(fixtures().join("osm/pbf/helsinki.osm.pbf")).unwrap();
+    let data = mapit_osm::read_any(&osm).unwrap();
+    let renderer = BevRenderer::new(&data, Style::builtin("mapit").unwrap(), None).unwrap();
+    let lund = fixtures().join("images/lund");
+    let dataset = root.join("dataset");
+    let mut good = BTreeMap::new();
+    let mut splits: BTreeMap<&str, BTreeMap<String, Vec<String>>> = BTreeMap::new();
+    let (mut corrupt_jpeg, mut missing_mask) = (PathBuf::new(), PathBuf::new());
+    let mut photo = 0;
+    for (place, n) in [("helsinki", 9usize), (ODD_PLACE, 3)] {
+        let dir = dataset.join(place);
+        for sub in ["images", "semantic_masks", "flood_fill"] {
+            std::fs::create_dir_all(dir.join(sub)).unwrap();
+        }
+        let mut views = serde_json::Map::new();
+        let mut cameras = serde_json::Map::new();
+        let mut rows: Vec<(String, i64)> = Vec::new();
+        let mut kept = Vec::new();
+        for i in 0..n {
+            let id = format!("{}", if place == "helsinki" { 1_000_000_000_000_000u64 } else { 2_000_000_000_000_000 } + i as u64 * 7919);
+            let (lat, lon) = (60.1668 + i as f64 * 0.00045, 24.9405 + i as f64 * 0.0006);
+            let pose = Pose {
+                id: id.clone(),
+                lat,
+                lon,
+                heading: (i * 40) as f64,
+            };
+            let mask = renderer.render(&pose).unwrap();
+            let vis = visibility_mask(&mask, 7);
+            let view = format!("{id}_undistorted");
+            // Capture times from 2019 to 2023.
+            let t = 1_546_300_800_000 + i as i64 * 200 * 86_400_000;
+            views.insert(
+                view.clone(),
+                serde_json::json!({
+                    "camera_id": view, "latlong": [lat, lon], "t_c2w": [i as f64 * 30.0, i as f64 * 40.0, 1.5],
+                    "R_c2w": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "roll_pitch_yaw": [0.5, -1.0, (i * 40) as f64],
+                    "capture_time": t, "gps_position": [lat, lon, 12.0], "compass_angle": (i * 40) as f64,
+                    "chunk_id": 1, "index": i
+                }),
+            );
+            cameras.insert(
+                view.clone(),
+                serde_json::json!({"id": view, "model": "PINHOLE", "width": 1024, "height": 768, "params": [995.5, 995.5, 512.0, 384.0]}),
+            );
+            rows.push((id.clone(), t));
+            photo += 1;
+            let jpeg = dir.join(format!("images/{view}.jpg"));
+            let mask_path = dir.join(format!("semantic_masks/{id}.npy"));
+            if place == "helsinki" && i == 3 {
+                // A photo that is not a JPEG: reported, sample left out.
+                std::fs::write(&jpeg, b"\xFF\xD8\xFF\xE0 this is not a JPEG").unwrap();
+                corrupt_jpeg = jpeg;
+            } else {
+                std::fs::copy(lund.join(format!("{photo:02}.jpg")), &jpeg).unwrap();
+            }
+            if place == "helsinki" && i == 5 {
+                // No mask: reported, sample left out.
+                missing_mask = mask_path;
+            } else {
+                std::fs::write(&mask_path, encode(Dtype::Bool, &[MASK_SIZE, MASK_SIZE, NUM_CLASSES], mask.as_bytes())).unwrap();
+            }
+            std::fs::write(dir.join(format!("flood_fill/{id}.npy")), encode(Dtype::U8, &[MASK_SIZE, MASK_SIZE], &vis.data)).unwrap();
+            if !(place == "helsinki" && (i == 3 || i == 5)) {
+                kept.push((id.clone(), mask, vis));
+            }
+            // Helsinki: 0–4 train (3 broken), 5–6 val (5 broken), 7 test, 8 not in the file.
+            let stage = match (place, i) {
+                ("helsinki", 0..=4) => Some("train"),
+                ("helsinki", 5..=6) => Some("val"),
+                ("helsinki", 7) => Some("test"),
+                ("helsinki", _) => None,
+                _ => Some("train"),
+            };
+            if let Some(stage) = stage {
+                splits.entry(stage).or_default().entry(place.to_string()).or_default().push(id);
+            }
+        }
+        let dump = serde_json::json!({ format!("seq-{place}"): {"views": views, "cameras": cameras} });
+        std::fs::write(dir.join("dump.json"), serde_json::to_vec_pretty(&dump).unwrap()).unwrap();
+        std::fs::write(dir.join("boundary_info.json"), br#"{"name": "test"}"#).unwrap();
+        let n = rows.len();
+        let table = Table::new(vec![
+            Column::utf8("id", rows.iter().map(|r| Some(r.0.clone())).collect()),
+            Column::utf8(
+                "make",
+                (0..n).map(|i| Some(if i == 0 { HOSTILE_MAKE.to_string() } else { "GoPro".to_string() })).collect(),
+            ),
+            Column::utf8("model", (0..n).map(|i| Some(if i % 2 == 0 { "Max" } else { "HERO9 <Black>" }.to_string())).collect()),
+            Column::utf8("camera_type", vec![Some("perspective".into()); n]),
+            Column::int64("captured_at", rows.iter().map(|r| Some(r.1)).collect()),
+            Column::float64("computed_compass_angle", (0..n).map(|i| Some(i as f64 * 40.0)).collect()),
+            Column::utf8("creator.username", vec![Some("tester".into()); n]),
+        ])
+        .unwrap();
+        std::fs::write(dir.join("image_metadata_filtered_processed.parquet"), table.to_parquet()).unwrap();
+        if place == "helsinki" {
+            std::fs::write(
+                dir.join("yields.json"),
+                br#"{"image_points": 120, "metadata": 100, "filtered": 40, "keyframes": 12, "pairs": 7}"#,
+            )
+            .unwrap();
+        }
+        good.insert(place.to_string(), kept);
+    }
+    std::fs::write(dataset.join("splits.json"), serde_json::to_vec(&splits).unwrap()).unwrap();
+    Made {
+        dataset,
+        good,
+        corrupt_jpeg,
+        missing_mask,
+    }
+}
+
+/// Every file under `dir`, relative, with its bytes.
+fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.insert(p.strip_prefix(dir).unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+fn mtimes(dir: &Path, files: &BTreeMap<String, Vec<u8>>) -> Vec<std::time::SystemTime> {
+    files.keys().map(|k| std::fs::metadata(dir.join(k)).unwrap().modified().unwrap()).collect()
+}
+
+/// The values of `attr="…"` attributes in an HTML page.
+fn attr_values<'a>(html: &'a str, attr: &str) -> Vec<&'a str> {
+    let pat = format!(" {attr}=\"");
+    html.match_indices(&pat)
+        .map(|(i, _)| {
+            let rest = &html[i + pat.len()..];
+            &rest[..rest.find('"').unwrap()]
+        })
+        .collect()
+}
+
+/// The site-relative file a relative URL on page `page` points to.
+fn resolve(page: &str, url: &str) -> String {
+    let url = url.split(['#', '?']).next().unwrap();
+    let mut parts: Vec<&str> = page.split('/').collect();
+    parts.pop();
+    for seg in url.split('/') {
+        match seg {
+            ".." => {
+                parts.pop();
+            }
+            "." | "" => {}
+            s => parts.push(s),
+        }
+    }
+    parts.join("/").replace("&amp;", "&")
+}
+
+fn decode_png(bytes: &[u8]) -> (usize, usize, Vec<u8>) {
+    let d = png::Decoder::new(std::io::Cursor::new(bytes));
+    let mut r = d.read_info().unwrap();
+    let mut buf = vec![0; r.output_buffer_size().unwrap()];
+    let f = r.next_frame(&mut buf).unwrap();
+    let ch = f.color_type.samples();
+    let px = buf[..f.buffer_size()].chunks(ch).flat_map(|p| [p[0], p[1], p[2]]).collect();
+    (f.width as usize, f.height as usize, px)
+}
+
+#[test]
+fn site_of_a_small_dataset() {
+    let root = tmp("site");
+    let made = make_dataset(&root);
+    let out = root.join("site");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["site", made.dataset.to_str().unwrap(), "-o", out.to_str().unwrap(), "--no-tiles", "--per-page", "4", "--title", "Test <dataset> & co"];
+        args.extend_from_slice(extra);
+        mapit(&args)
+    };
+    let o = run(&[]);
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    // Two samples are left out, each reported by its file: exit status 1.
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains(&made.corrupt_jpeg.display().to_string()), "{stderr}");
+    assert!(stderr.contains(&made.missing_mask.display().to_string()), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+
+    let files = snapshot(&out);
+    let html_of = |rel: &str| String::from_utf8(files.get(rel).unwrap_or_else(|| panic!("{rel} not written")).clone()).unwrap();
+    let odd = mapit_site::escape::slug(ODD_PLACE);
+    assert_eq!(odd, "espoo~20~26~20~3Cco~3E");
+
+    // Pages: overview, map, galleries (helsinki train has 4 good samples
+    // of 5 → 1 page of 4; unassigned 1; espoo train 3), a page per good
+    // sample, and no page for the two broken ones.
+    for rel in ["index.html", "map.html", "gallery/helsinki/train/1.html", "gallery/helsinki/val/1.html", "gallery/helsinki/test/1.html", "gallery/helsinki/unassigned/1.html", &format!("gallery/{odd}/train/1.html")] {
+        assert!(files.contains_key(rel), "{rel} missing");
+    }
+    assert!(!files.contains_key("gallery/helsinki/train/2.html"));
+    for (place, samples) in &made.good {
+        for (id, mask, vis) in samples {
+            let ps = mapit_site::escape::slug(place);
+            assert!(files.contains_key(&format!("samples/{ps}/{id}.html")), "page of {place} {id}");
+            // The gallery mask picture: the palette, hidden pixels shaded.
+            let (w, h, px) = decode_png(&files[&format!("img/{ps}/{id}.mask.png")]);
+            assert_eq!((w, h), (224, 224));
+            let mut checked = 0;
+            for r in (0..224).step_by(7) {
+                for c in (0..224).step_by(7) {
+                    let top = BevClass::PAINT_ORDER.iter().rev().find(|k| mask.get(r, c, **k));
+                    let mut want = top.map(|k| k.color()).unwrap_or([255, 255, 255]);
+                    if !vis.is_visible(r, c) {
+                        want = want.map(|v| ((v as u16 + 150) / 2) as u8);
+                    }
+                    assert_eq!(px[(r * 224 + c) * 3..][..3], want, "{id} pixel ({r}, {c})");
+                    checked += 1;
+                }
+            }
+            assert!(checked > 1000);
+            // Thumbnails: 320 × 240 JPEGs of the 1024 × 768 photos.
+            let t = &files[&format!("img/{ps}/{id}.thumb.jpg")];
+            let mut d = zune_jpeg::JpegDecoder::new(t.as_slice());
+            d.decode_headers().unwrap();
+            let info = d.info().unwrap();
+            assert_eq!((info.width, info.height), (320, 240));
+            assert!(files.contains_key(&format!("img/{ps}/{id}.preview.png")));
+            assert!(files.contains_key(&format!("img/{ps}/{id}.vis.png")));
+        }
+    }
+    let bad_ids: Vec<String> = [&made.corrupt_jpeg, &made.missing_mask]
+        .iter()
+        .map(|p| p.file_name().unwrap().to_str().unwrap().split(['_', '.']).next().unwrap().to_string())
+        .collect();
+    for id in &bad_ids {
+        assert!(!files.keys().any(|k| k.contains(id.as_str())), "a file of left-out sample {id}");
+    }
+
+    // Every page: CSP, attribution, scripts only by src, links and
+    // pictures that exist, a page weight (HTML + pictures) under 2 MB.
+    let pages: Vec<&String> = files.keys().filter(|k| k.ends_with(".html")).collect();
+    assert_eq!(pages.len(), 2 + 5 + made.good.values().map(Vec::len).sum::<usize>());
+    for rel in &pages {
+        let html = html_of(rel);
+        assert!(html.contains(r#"<meta http-equiv="Content-Security-Policy" content="default-src &#39;none&#39;; script-src &#39;self&#39;; style-src &#39;self&#39;; img-src &#39;self&#39; data:"#), "{rel}");
+        assert!(html.contains("Imagery © Mapillary contributors (<a"), "{rel}");
+        assert!(html.contains("Map data © <a href=\"https://www.openstreetmap.org/copyright\">OpenStreetMap contributors</a> (ODbL)"), "{rel}");
+        assert!(!html.contains("tile.openstreetmap.org"), "--no-tiles leaves tiles out of {rel}");
+        assert!(!html.contains(" style="), "{rel}");
+        assert!(!html.contains(HOSTILE_MAKE) && !html.contains("<co>") && !html.contains("<dataset>") && !html.contains("<Black>"), "{rel}");
+        for (i, _) in html.match_indices("<script") {
+            assert!(html[i..].starts_with("<script src="), "inline script in {rel}");
+        }
+        let mut weight = html.len();
+        for src in attr_values(&html, "src") {
+            let f = resolve(rel, src);
+            let bytes = files.get(&f).unwrap_or_else(|| panic!("{rel}: {src} → {f} missing"));
+            if !f.ends_with(".js") {
+                weight += bytes.len();
+            }
+        }
+        for href in attr_values(&html, "href") {
+            if href.starts_with("https://") || href.starts_with('#') {
+                continue;
+            }
+            if href.contains("app/index.html#image=") {
+                // The app is published beside the site, not inside it.
+                assert!(href.starts_with(&"../".repeat(rel.matches('/').count() + 1)), "{rel}: {href}");
+                continue;
+            }
+            let f = resolve(rel, href);
+            assert!(files.contains_key(&f), "{rel}: link {href} → {f} missing");
+        }
+        if rel.starts_with("gallery/") {
+            assert!(weight < 2_000_000, "{rel} weighs {weight} bytes");
+        }
+    }
+    // Escaped, not dropped.
+    let first = &made.good["helsinki"][0].0;
+    let sample = html_of(&format!("samples/helsinki/{first}.html"));
+    assert!(sample.contains("&lt;script&gt;alert(&quot;make&quot;)&lt;/script&gt; Max"), "{sample}");
+    assert!(sample.contains(&format!("https://www.mapillary.com/app/?pKey={first}")));
+    assert!(sample.contains(&format!(r#"href="../../../app/index.html#image={first}""#)));
+    assert!(sample.contains("2019-01-01 00:00:00 UTC"));
+    assert!(sample.contains("995.50, 995.50, 512.00, 384.00"));
+
+    // The overview has `mapit stats`' tables and the charts.
+    let index = html_of("index.html");
+    assert!(index.contains("<h2>Table 1</h2>"));
+    assert!(index.contains("Test &lt;dataset&gt; &amp; co"));
+    assert!(index.contains(r#"<th class="num">image_points</th>"#), "yields columns");
+    assert!(index.contains("espoo &amp; &lt;co&gt;"));
+    assert!(index.matches("<svg").count() >= 6, "charts");
+    assert!(index.contains("2 samples were left out"));
+    // Years 2019 to 2023 in the capture-year chart.
+    for y in 2019..=2023 {
+        assert!(index.contains(&format!(">{y}</text>")), "year {y}");
+    }
+    // The map points carry every good sample with a position.
+    let pts = String::from_utf8(files["data/points-helsinki.js"].clone()).unwrap();
+    for (id, _, _) in &made.good["helsinki"] {
+        assert!(pts.contains(&format!("\"{id}\"")));
+    }
+    for id in &bad_ids {
+        assert!(!pts.contains(id.as_str()));
+    }
+    assert!(files.contains_key("assets/vendor/maplibre-gl/maplibre-gl.js"));
+    assert!(files.contains_key("assets/vendor/maplibre-gl/LICENSE.txt"));
+
+    // A rerun over the same data changes nothing and rewrites nothing.
+    let before = mtimes(&out, &files);
+    std::thread::sleep(std::time::Duration::from_millis(20));
+    let o2 = run(&[]);
+    assert_eq!(o2.status.code(), Some(1));
+    let again = snapshot(&out);
+    assert_eq!(again.keys().collect::<Vec<_>>(), files.keys().collect::<Vec<_>>());
+    assert!(again == files, "a rerun changed bytes");
+    assert_eq!(mtimes(&out, &again), before, "a rerun touched files");
+
+    // Fewer pages (48 a page): the old page 2s and nothing else go; the
+    // result is what a fresh run writes.
+    let o3 = run(&["--per-page", "48", "-q"]);
+    assert_eq!(o3.status.code(), Some(1));
+    let fresh_out = root.join("fresh");
+    let o4 = mapit(&["site", made.dataset.to_str().unwrap(), "-o", fresh_out.to_str().unwrap(), "--no-tiles", "--per-page", "48", "--title", "Test <dataset> & co", "-q"]);
+    assert_eq!(o4.status.code(), Some(1));
+    assert!(snapshot(&out) == snapshot(&fresh_out), "a rerun differs from a fresh run");
+
+    // A non-empty directory that is not a site is refused, untouched.
+    let o5 = mapit(&["site", made.dataset.to_str().unwrap(), "-o", made.dataset.to_str().unwrap()]);
+    assert_eq!(o5.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o5.stderr).contains("is not a mapit site"));
+    assert!(!made.dataset.join("index.html").exists());
+
+    browser_check(&out);
+}
+
+/// Runs `tests/site/check-site.mjs` in headless Chromium when Node, the
+/// test's npm packages and Chromium are installed (CI installs them; see
+/// tests/site/README.md); elsewhere the check is skipped with a note.
+fn browser_check(site: &Path) {
+    let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let script = repo.join("tests/site/check-site.mjs");
+    let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
+    let ready = repo.join("tests/site/node_modules/playwright-core").is_dir()
+        && Path::new(&chromium).exists()
+        && Command::new("node").arg("--version").output().is_ok_and(|o| o.status.success());
+    if !ready {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must run the browser check: apt-get install chromium; npm ci --prefix tests/site"
+        );
+        eprintln!("skipped the browser check: needs node, `npm ci --prefix tests/site` and {chromium}");
+        return;
+    }
+    // Screenshots are kept as test artefacts in the target directory.
+    let shots = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).parent().unwrap().join("site-screenshots");
+    let o = Command::new("node")
+        .arg(&script)
+        .arg("--site")
+        .arg(site)
+        .arg("--screenshots")
+        .arg(&shots)
+        .env("CHROMIUM", &chromium)
+        .output()
+        .expect("run node");
+    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    eprintln!("{text}");
+    assert!(o.status.success(), "browser check failed:\n{text}");
+}
