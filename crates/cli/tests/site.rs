@@ -215,12 +215,12 @@ fn site_of_a_small_dataset() {
     let root = tmp("site");
     let made = make_dataset(&root);
     let out = root.join("site");
-    let run = |extra: &[&str]| {
-        let mut args = vec!["site", made.dataset.to_str().unwrap(), "-o", out.to_str().unwrap(), "--no-tiles", "--per-page", "4", "--title", "Test <dataset> & co"];
+    let run = |per_page: &str, extra: &[&str]| {
+        let mut args = vec!["site", made.dataset.to_str().unwrap(), "-o", out.to_str().unwrap(), "--no-tiles", "--per-page", per_page, "--title", "Test <dataset> & co"];
         args.extend_from_slice(extra);
         mapit(&args)
     };
-    let o = run(&[]);
+    let o = run("3", &[]);
     let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
     // Two samples are left out, each reported by its file: exit status 1.
     assert_eq!(o.status.code(), Some(1), "{stderr}");
@@ -234,12 +234,12 @@ fn site_of_a_small_dataset() {
     assert_eq!(odd, "espoo~20~26~20~3Cco~3E");
 
     // Pages: overview, map, galleries (helsinki train has 4 good samples
-    // of 5 → 1 page of 4; unassigned 1; espoo train 3), a page per good
+    // of 5 → 2 pages of 3; val, test, unassigned 1 each; espoo train 3), a page per good
     // sample, and no page for the two broken ones.
     for rel in ["index.html", "map.html", "gallery/helsinki/train/1.html", "gallery/helsinki/val/1.html", "gallery/helsinki/test/1.html", "gallery/helsinki/unassigned/1.html", &format!("gallery/{odd}/train/1.html")] {
         assert!(files.contains_key(rel), "{rel} missing");
     }
-    assert!(!files.contains_key("gallery/helsinki/train/2.html"));
+    assert!(files.contains_key("gallery/helsinki/train/2.html"));
     for (place, samples) in &made.good {
         for (id, mask, vis) in samples {
             let ps = mapit_site::escape::slug(place);
@@ -281,7 +281,7 @@ fn site_of_a_small_dataset() {
     // Every page: CSP, attribution, scripts only by src, links and
     // pictures that exist, a page weight (HTML + pictures) under 2 MB.
     let pages: Vec<&String> = files.keys().filter(|k| k.ends_with(".html")).collect();
-    assert_eq!(pages.len(), 2 + 5 + made.good.values().map(Vec::len).sum::<usize>());
+    assert_eq!(pages.len(), 2 + 6 + made.good.values().map(Vec::len).sum::<usize>());
     for rel in &pages {
         let html = html_of(rel);
         assert!(html.contains(r#"<meta http-equiv="Content-Security-Policy" content="default-src &#39;none&#39;; script-src &#39;self&#39;; style-src &#39;self&#39;; img-src &#39;self&#39; data:"#), "{rel}");
@@ -352,7 +352,7 @@ fn site_of_a_small_dataset() {
     // A rerun over the same data changes nothing and rewrites nothing.
     let before = mtimes(&out, &files);
     std::thread::sleep(std::time::Duration::from_millis(20));
-    let o2 = run(&[]);
+    let o2 = run("3", &[]);
     assert_eq!(o2.status.code(), Some(1));
     let again = snapshot(&out);
     assert_eq!(again.keys().collect::<Vec<_>>(), files.keys().collect::<Vec<_>>());
@@ -361,7 +361,7 @@ fn site_of_a_small_dataset() {
 
     // Fewer pages (48 a page): the old page 2s and nothing else go; the
     // result is what a fresh run writes.
-    let o3 = run(&["--per-page", "48", "-q"]);
+    let o3 = run("48", &["-q"]);
     assert_eq!(o3.status.code(), Some(1));
     let fresh_out = root.join("fresh");
     let o4 = mapit(&["site", made.dataset.to_str().unwrap(), "-o", fresh_out.to_str().unwrap(), "--no-tiles", "--per-page", "48", "--title", "Test <dataset> & co", "-q"]);

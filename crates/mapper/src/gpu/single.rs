@@ -103,7 +103,7 @@ impl Kernels {
 
     /// Softmax of each row of `len` values.
     pub async fn softmax_rows(&self, x: &[f32], len: usize) -> Result<Vec<f32>, GpuError> {
-        if len == 0 || x.len() % len != 0 {
+        if len == 0 || !x.len().is_multiple_of(len) {
             return Err(GpuError::Shape(format!(
                 "{} values are not rows of {len}",
                 x.len()
@@ -127,7 +127,7 @@ impl Kernels {
     ) -> Result<Vec<f32>, GpuError> {
         let d = gamma.len();
         check("beta", beta.len(), d)?;
-        if d == 0 || x.len() % d != 0 {
+        if d == 0 || !x.len().is_multiple_of(d) {
             return Err(GpuError::Shape(format!(
                 "{} values are not rows of {d}",
                 x.len()
@@ -163,7 +163,7 @@ impl Kernels {
         n: usize,
         heads: usize,
     ) -> Result<Vec<f32>, GpuError> {
-        if n == 0 || heads == 0 || qkv.len() % (3 * n) != 0 || (qkv.len() / (3 * n)) % heads != 0 {
+        if n == 0 || heads == 0 || !qkv.len().is_multiple_of(3 * n) || !(qkv.len() / (3 * n)).is_multiple_of(heads) {
             return Err(GpuError::Shape(format!(
                 "{} values are not {n} rows of 3 × {heads} heads",
                 qkv.len()
@@ -215,7 +215,7 @@ impl Kernels {
     /// InstanceNorm (no affine, eps 1e-5) of a channels-last map with `c`
     /// channels.
     pub async fn instance_norm(&self, x: &[f32], c: usize) -> Result<Vec<f32>, GpuError> {
-        if c == 0 || x.len() % c != 0 {
+        if c == 0 || !x.len().is_multiple_of(c) {
             return Err(GpuError::Shape(format!(
                 "{} values are not pixels of {c}",
                 x.len()
