@@ -2,9 +2,10 @@
 # The whole test suite, exactly as CI runs it (.ci/run calls this script).
 # On a fresh machine with only the Rust toolchain, Python and Node it installs
 # what it needs first: the wasm32 target; NumPy, pandas and pyarrow (to check
-# that the .npy and .parquet files load as MIA's Python code loads them); and
+# that the .npy and .parquet files load as MIA's Python code loads them);
 # Mesa's software Vulkan driver (lavapipe), on which the wgpu backend's tests
-# run when the machine has no GPU.
+# run when the machine has no GPU; Chromium and playwright-core (npm) for the
+# dataset site's browser test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -22,6 +23,17 @@ if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
     echo "warning: no lavapipe; install mesa-vulkan-drivers to run the GPU tests" >&2
   fi
 fi
+# Headless Chromium (Debian's) and playwright-core drive the dataset site's
+# browser test; no tool downloads a browser of its own.
+if ! command -v chromium >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ]; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+  else
+    echo "warning: no chromium; the site's browser test will be skipped" >&2
+  fi
+fi
+npm ci --prefix tests/site --no-audit --no-fund --loglevel=error
+
 # The GPU tests fail instead of skipping when they find no adapter.
 if ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
   export MAPIT_REQUIRE_GPU=1

@@ -91,6 +91,8 @@ struct Item {
     flood: PathBuf,
 }
 
+/// Runs `mapit site`: `Ok(false)` when some samples were left out (each
+/// reported), an error when the site cannot be written at all.
 pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
     if let Some(n) = args.threads {
         rayon::ThreadPoolBuilder::new()
@@ -177,7 +179,14 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
         }
     }
     let files = Files::new(&args.out);
-    let pages_written = write_pages(&cfg, &kept, summary.as_ref(), stats_error.as_deref(), skipped, &files)?;
+    let pages_written = write_pages(
+        &cfg,
+        &kept,
+        summary.as_ref(),
+        stats_error.as_deref(),
+        skipped,
+        &files,
+    )?;
     for s in &kept {
         for k in ImageKind::ALL {
             if k != ImageKind::Visibility || s.has_visibility {
@@ -238,8 +247,10 @@ fn progress(v: Verbosity, n: u64, what: &str) -> ProgressBar {
         ProgressBar::new(n)
     };
     bar.set_style(
-        ProgressStyle::with_template(&format!("{{spinner}} {{bar:40}} {{pos}}/{{len}} {what}  eta {{eta}}"))
-            .expect("valid template"),
+        ProgressStyle::with_template(&format!(
+            "{{spinner}} {{bar:40}} {{pos}}/{{len}} {what}  eta {{eta}}"
+        ))
+        .expect("valid template"),
     );
     bar
 }
@@ -284,9 +295,9 @@ fn collect(dataset: &Path, splits: Option<&Splits>, skipped: &mut usize) -> Resu
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         let dump_path = dir.join("dump.json");
-        let views = match fsio::read(&dump_path)
-            .and_then(|b| dataset::parse_dump(&b).with_context(|| format!("{}", dump_path.display())))
-        {
+        let views = match fsio::read(&dump_path).and_then(|b| {
+            dataset::parse_dump(&b).with_context(|| format!("{}", dump_path.display()))
+        }) {
             Ok(v) => v,
             Err(e) => {
                 eprintln!("error: {e:#}; place {place} left out");
@@ -329,7 +340,11 @@ fn collect(dataset: &Path, splits: Option<&Splits>, skipped: &mut usize) -> Resu
                 .collect();
             if !missing.is_empty() {
                 for m in missing {
-                    eprintln!("error: {place} {}: no {}; sample left out", view.id, m.display());
+                    eprintln!(
+                        "error: {place} {}: no {}; sample left out",
+                        view.id,
+                        m.display()
+                    );
                 }
                 *skipped += 1;
                 continue;
@@ -413,7 +428,10 @@ fn pictures(it: &Item, out: &Path, overwrite: bool) -> Result<bool> {
         fsio::write_atomic(&path(ImageKind::Photo), &p.photo)?;
     }
     if let Some((mask, vis)) = masks {
-        fsio::write_atomic(&path(ImageKind::Mask), &images::mask_png(&mask, vis.as_ref())?)?;
+        fsio::write_atomic(
+            &path(ImageKind::Mask),
+            &images::mask_png(&mask, vis.as_ref())?,
+        )?;
         fsio::write_atomic(
             &path(ImageKind::Preview),
             &images::preview_png(&mask, vis.as_ref(), &s.view.id),
@@ -496,7 +514,8 @@ impl Files {
                 .and_then(|r| r.to_str())
                 .map(|r| r.replace(std::path::MAIN_SEPARATOR, "/"));
             if rel.is_some_and(|r| !expected.contains(&r)) {
-                std::fs::remove_file(&p).with_context(|| format!("cannot remove {}", p.display()))?;
+                std::fs::remove_file(&p)
+                    .with_context(|| format!("cannot remove {}", p.display()))?;
                 removed += 1;
             }
         }
@@ -509,7 +528,9 @@ impl Files {
 fn groups(samples: &[Sample]) -> BTreeMap<(String, String), Vec<&Sample>> {
     let mut g: BTreeMap<(String, String), Vec<&Sample>> = BTreeMap::new();
     for s in samples {
-        g.entry((s.place.clone(), s.split.clone())).or_default().push(s);
+        g.entry((s.place.clone(), s.split.clone()))
+            .or_default()
+            .push(s);
     }
     for v in g.values_mut() {
         v.sort_by(|a, b| {
@@ -552,8 +573,10 @@ fn write_pages(
             // Rendered and written in parallel, one page at a time: a
             // million samples make a million sample pages.
             (1..=p.pages()).into_par_iter().try_for_each(|page| {
-                let items: Vec<GalleryItem> =
-                    list[p.range(page)].iter().map(|s| GalleryItem::of(s)).collect();
+                let items: Vec<GalleryItem> = list[p.range(page)]
+                    .iter()
+                    .map(|s| GalleryItem::of(s))
+                    .collect();
                 let html = pages::gallery_page(cfg, place, split, &p, page, &items);
                 files.put(&gallery_path(place, split, page), html.as_bytes())
             })?;
@@ -583,7 +606,11 @@ fn write_pages(
     for place in &places {
         let mut pts: Vec<MapPoint> = Vec::new();
         for split in &split_names {
-            for s in groups.get(&(place.clone(), split.clone())).into_iter().flatten() {
+            for s in groups
+                .get(&(place.clone(), split.clone()))
+                .into_iter()
+                .flatten()
+            {
                 if let (Some(lat), Some(lon)) = (s.view.lat, s.view.lon) {
                     pts.push(MapPoint {
                         id_slug: mapit_site::escape::slug(&s.view.id),
@@ -624,7 +651,10 @@ fn write_pages(
         .iter()
         .map(|n| (n.clone(), samples.iter().filter(|s| &s.split == n).count()))
         .collect();
-    files.put("map.html", pages::map_page(cfg, &map_places, &split_counts).as_bytes())?;
+    files.put(
+        "map.html",
+        pages::map_page(cfg, &map_places, &split_counts).as_bytes(),
+    )?;
     files.put(
         "index.html",
         pages::overview_page(cfg, summary, stats_error, &gallery_refs, skipped).as_bytes(),
@@ -653,7 +683,8 @@ fn to_summary(s: &stats_cmd::DatasetStats) -> Summary {
                 yields: p.yields.clone(),
             })
             .collect(),
-        class_frequency: BevClass::ALL.map(|c| s.class_frequency.get(c.name()).copied().unwrap_or(0.0)),
+        class_frequency: BevClass::ALL
+            .map(|c| s.class_frequency.get(c.name()).copied().unwrap_or(0.0)),
         weights: s.class_weights.clone(),
         camera_model_histogram: s.camera_model_histogram.clone(),
         capture_year_histogram: s.capture_year_histogram.clone(),

@@ -56,6 +56,9 @@ pub struct DatasetStats {
     pub camera_model_histogram: Histogram,
     /// Images per capture year.
     pub capture_year_histogram: Histogram,
+    /// Samples left out of the class counts, with the reason (an unreadable
+    /// mask or visibility mask).
+    pub skipped: Vec<String>,
 }
 
 /// One place's numbers.
@@ -73,6 +76,8 @@ pub struct PlaceStats {
 
 fn read_json(p: &Path) -> Result<serde_json::Value> {
     let bytes = fsio::read(p)?;
+    // MIA's dump.json may carry Python's bare NaN/Infinity tokens.
+    let bytes = mapit_site::dataset::python_json_to_json(&bytes);
     serde_json::from_slice(&bytes).with_context(|| format!("{} is not valid JSON", p.display()))
 }
 
@@ -116,6 +121,7 @@ fn load_flood(p: &Path) -> Result<Option<VisibilityMask>> {
 pub fn compute(dataset: &Path) -> Result<DatasetStats> {
     let mut places = Vec::new();
     let mut class_counts = ClassStats::default();
+    let mut skipped = Vec::new();
     let (mut models, mut years, mut types) = (
         Histogram::default(),
         Histogram::default(),
@@ -158,9 +164,11 @@ pub fn compute(dataset: &Path) -> Result<DatasetStats> {
                     (Some(fx), Some(cx)) if fx > 0.0 => Some(cx / fx),
                     _ => None,
                 };
-                let mask = load_mask(&mask_path)?;
-                let flood = load_flood(&dir.join("flood_fill").join(format!("{id}.npy")))?;
-                class_counts.add(&mask, flood.as_ref(), half_fov);
+                let flood_path = dir.join("flood_fill").join(format!("{id}.npy"));
+                match load_mask(&mask_path).and_then(|m| Ok((m, load_flood(&flood_path)?))) {
+                    Ok((mask, flood)) => class_counts.add(&mask, flood.as_ref(), half_fov),
+                    Err(e) => skipped.push(format!("{name}/{id}: {e:#}")),
+                }
             }
         }
         // Camera models and types from the metadata table, when present.
@@ -218,6 +226,7 @@ pub fn compute(dataset: &Path) -> Result<DatasetStats> {
         places,
         camera_model_histogram: models,
         capture_year_histogram: years,
+        skipped,
     })
 }
 
@@ -280,6 +289,9 @@ pub fn run(args: StatsArgs, v: Verbosity) -> Result<bool> {
         for (k, c) in &s.capture_year_histogram.0 {
             println!("  {k} {c}");
         }
+    }
+    for sk in &s.skipped {
+        eprintln!("warning: left out of the class counts: {sk}");
     }
     let json = args.json.unwrap_or_else(|| args.dataset.join("stats.json"));
     fsio::write_atomic(&json, serde_json::to_string_pretty(&s)?.as_bytes())?;

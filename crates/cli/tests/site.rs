@@ -56,7 +56,14 @@ fn make_dataset(root: &Path) -> Made {
         let mut rows: Vec<(String, i64)> = Vec::new();
         let mut kept = Vec::new();
         for i in 0..n {
-            let id = format!("{}", if place == "helsinki" { 1_000_000_000_000_000u64 } else { 2_000_000_000_000_000 } + i as u64 * 7919);
+            let id = format!(
+                "{}",
+                if place == "helsinki" {
+                    1_000_000_000_000_000u64
+                } else {
+                    2_000_000_000_000_000
+                } + i as u64 * 7919
+            );
             let (lat, lon) = (60.1668 + i as f64 * 0.00045, 24.9405 + i as f64 * 0.0006);
             let pose = Pose {
                 id: id.clone(),
@@ -97,9 +104,21 @@ fn make_dataset(root: &Path) -> Made {
                 // No mask: reported, sample left out.
                 missing_mask = mask_path;
             } else {
-                std::fs::write(&mask_path, encode(Dtype::Bool, &[MASK_SIZE, MASK_SIZE, NUM_CLASSES], mask.as_bytes())).unwrap();
+                std::fs::write(
+                    &mask_path,
+                    encode(
+                        Dtype::Bool,
+                        &[MASK_SIZE, MASK_SIZE, NUM_CLASSES],
+                        mask.as_bytes(),
+                    ),
+                )
+                .unwrap();
             }
-            std::fs::write(dir.join(format!("flood_fill/{id}.npy")), encode(Dtype::U8, &[MASK_SIZE, MASK_SIZE], &vis.data)).unwrap();
+            std::fs::write(
+                dir.join(format!("flood_fill/{id}.npy")),
+                encode(Dtype::U8, &[MASK_SIZE, MASK_SIZE], &vis.data),
+            )
+            .unwrap();
             if !(place == "helsinki" && (i == 3 || i == 5)) {
                 kept.push((id.clone(), mask, vis));
             }
@@ -112,27 +131,57 @@ fn make_dataset(root: &Path) -> Made {
                 _ => Some("train"),
             };
             if let Some(stage) = stage {
-                splits.entry(stage).or_default().entry(place.to_string()).or_default().push(id);
+                splits
+                    .entry(stage)
+                    .or_default()
+                    .entry(place.to_string())
+                    .or_default()
+                    .push(id);
             }
         }
-        let dump = serde_json::json!({ format!("seq-{place}"): {"views": views, "cameras": cameras} });
-        std::fs::write(dir.join("dump.json"), serde_json::to_vec_pretty(&dump).unwrap()).unwrap();
+        let dump =
+            serde_json::json!({ format!("seq-{place}"): {"views": views, "cameras": cameras} });
+        std::fs::write(
+            dir.join("dump.json"),
+            serde_json::to_vec_pretty(&dump).unwrap(),
+        )
+        .unwrap();
         std::fs::write(dir.join("boundary_info.json"), br#"{"name": "test"}"#).unwrap();
         let n = rows.len();
         let table = Table::new(vec![
             Column::utf8("id", rows.iter().map(|r| Some(r.0.clone())).collect()),
             Column::utf8(
                 "make",
-                (0..n).map(|i| Some(if i == 0 { HOSTILE_MAKE.to_string() } else { "GoPro".to_string() })).collect(),
+                (0..n)
+                    .map(|i| {
+                        Some(if i == 0 {
+                            HOSTILE_MAKE.to_string()
+                        } else {
+                            "GoPro".to_string()
+                        })
+                    })
+                    .collect(),
             ),
-            Column::utf8("model", (0..n).map(|i| Some(if i % 2 == 0 { "Max" } else { "HERO9 <Black>" }.to_string())).collect()),
+            Column::utf8(
+                "model",
+                (0..n)
+                    .map(|i| Some(if i % 2 == 0 { "Max" } else { "HERO9 <Black>" }.to_string()))
+                    .collect(),
+            ),
             Column::utf8("camera_type", vec![Some("perspective".into()); n]),
             Column::int64("captured_at", rows.iter().map(|r| Some(r.1)).collect()),
-            Column::float64("computed_compass_angle", (0..n).map(|i| Some(i as f64 * 40.0)).collect()),
+            Column::float64(
+                "computed_compass_angle",
+                (0..n).map(|i| Some(i as f64 * 40.0)).collect(),
+            ),
             Column::utf8("creator.username", vec![Some("tester".into()); n]),
         ])
         .unwrap();
-        std::fs::write(dir.join("image_metadata_filtered_processed.parquet"), table.to_parquet()).unwrap();
+        std::fs::write(
+            dir.join("image_metadata_filtered_processed.parquet"),
+            table.to_parquet(),
+        )
+        .unwrap();
         if place == "helsinki" {
             std::fs::write(
                 dir.join("yields.json"),
@@ -142,7 +191,11 @@ fn make_dataset(root: &Path) -> Made {
         }
         good.insert(place.to_string(), kept);
     }
-    std::fs::write(dataset.join("splits.json"), serde_json::to_vec(&splits).unwrap()).unwrap();
+    std::fs::write(
+        dataset.join("splits.json"),
+        serde_json::to_vec(&splits).unwrap(),
+    )
+    .unwrap();
     Made {
         dataset,
         good,
@@ -161,7 +214,10 @@ fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
             if p.is_dir() {
                 stack.push(p);
             } else {
-                out.insert(p.strip_prefix(dir).unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap());
+                out.insert(
+                    p.strip_prefix(dir).unwrap().to_string_lossy().into_owned(),
+                    std::fs::read(&p).unwrap(),
+                );
             }
         }
     }
@@ -169,7 +225,10 @@ fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 }
 
 fn mtimes(dir: &Path, files: &BTreeMap<String, Vec<u8>>) -> Vec<std::time::SystemTime> {
-    files.keys().map(|k| std::fs::metadata(dir.join(k)).unwrap().modified().unwrap()).collect()
+    files
+        .keys()
+        .map(|k| std::fs::metadata(dir.join(k)).unwrap().modified().unwrap())
+        .collect()
 }
 
 /// The values of `attr="…"` attributes in an HTML page.
@@ -206,7 +265,10 @@ fn decode_png(bytes: &[u8]) -> (usize, usize, Vec<u8>) {
     let mut buf = vec![0; r.output_buffer_size().unwrap()];
     let f = r.next_frame(&mut buf).unwrap();
     let ch = f.color_type.samples();
-    let px = buf[..f.buffer_size()].chunks(ch).flat_map(|p| [p[0], p[1], p[2]]).collect();
+    let px = buf[..f.buffer_size()]
+        .chunks(ch)
+        .flat_map(|p| [p[0], p[1], p[2]])
+        .collect();
     (f.width as usize, f.height as usize, px)
 }
 
@@ -216,7 +278,17 @@ fn site_of_a_small_dataset() {
     let made = make_dataset(&root);
     let out = root.join("site");
     let run = |per_page: &str, extra: &[&str]| {
-        let mut args = vec!["site", made.dataset.to_str().unwrap(), "-o", out.to_str().unwrap(), "--no-tiles", "--per-page", per_page, "--title", "Test <dataset> & co"];
+        let mut args = vec![
+            "site",
+            made.dataset.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--no-tiles",
+            "--per-page",
+            per_page,
+            "--title",
+            "Test <dataset> & co",
+        ];
         args.extend_from_slice(extra);
         mapit(&args)
     };
@@ -224,33 +296,61 @@ fn site_of_a_small_dataset() {
     let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
     // Two samples are left out, each reported by its file: exit status 1.
     assert_eq!(o.status.code(), Some(1), "{stderr}");
-    assert!(stderr.contains(&made.corrupt_jpeg.display().to_string()), "{stderr}");
-    assert!(stderr.contains(&made.missing_mask.display().to_string()), "{stderr}");
+    assert!(
+        stderr.contains(&made.corrupt_jpeg.display().to_string()),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains(&made.missing_mask.display().to_string()),
+        "{stderr}"
+    );
     assert!(!stderr.contains("panicked"), "{stderr}");
 
     let files = snapshot(&out);
-    let html_of = |rel: &str| String::from_utf8(files.get(rel).unwrap_or_else(|| panic!("{rel} not written")).clone()).unwrap();
+    let html_of = |rel: &str| {
+        String::from_utf8(
+            files
+                .get(rel)
+                .unwrap_or_else(|| panic!("{rel} not written"))
+                .clone(),
+        )
+        .unwrap()
+    };
     let odd = mapit_site::escape::slug(ODD_PLACE);
     assert_eq!(odd, "espoo~20~26~20~3Cco~3E");
 
     // Pages: overview, map, galleries (helsinki train has 4 good samples
     // of 5 → 2 pages of 3; val, test, unassigned 1 each; espoo train 3), a page per good
     // sample, and no page for the two broken ones.
-    for rel in ["index.html", "map.html", "gallery/helsinki/train/1.html", "gallery/helsinki/val/1.html", "gallery/helsinki/test/1.html", "gallery/helsinki/unassigned/1.html", &format!("gallery/{odd}/train/1.html")] {
+    for rel in [
+        "index.html",
+        "map.html",
+        "gallery/helsinki/train/1.html",
+        "gallery/helsinki/val/1.html",
+        "gallery/helsinki/test/1.html",
+        "gallery/helsinki/unassigned/1.html",
+        &format!("gallery/{odd}/train/1.html"),
+    ] {
         assert!(files.contains_key(rel), "{rel} missing");
     }
     assert!(files.contains_key("gallery/helsinki/train/2.html"));
     for (place, samples) in &made.good {
         for (id, mask, vis) in samples {
             let ps = mapit_site::escape::slug(place);
-            assert!(files.contains_key(&format!("samples/{ps}/{id}.html")), "page of {place} {id}");
+            assert!(
+                files.contains_key(&format!("samples/{ps}/{id}.html")),
+                "page of {place} {id}"
+            );
             // The gallery mask picture: the palette, hidden pixels shaded.
             let (w, h, px) = decode_png(&files[&format!("img/{ps}/{id}.mask.png")]);
             assert_eq!((w, h), (224, 224));
             let mut checked = 0;
             for r in (0..224).step_by(7) {
                 for c in (0..224).step_by(7) {
-                    let top = BevClass::PAINT_ORDER.iter().rev().find(|k| mask.get(r, c, **k));
+                    let top = BevClass::PAINT_ORDER
+                        .iter()
+                        .rev()
+                        .find(|k| mask.get(r, c, **k));
                     let mut want = top.map(|k| k.color()).unwrap_or([255, 255, 255]);
                     if !vis.is_visible(r, c) {
                         want = want.map(|v| ((v as u16 + 150) / 2) as u8);
@@ -272,31 +372,63 @@ fn site_of_a_small_dataset() {
     }
     let bad_ids: Vec<String> = [&made.corrupt_jpeg, &made.missing_mask]
         .iter()
-        .map(|p| p.file_name().unwrap().to_str().unwrap().split(['_', '.']).next().unwrap().to_string())
+        .map(|p| {
+            p.file_name()
+                .unwrap()
+                .to_str()
+                .unwrap()
+                .split(['_', '.'])
+                .next()
+                .unwrap()
+                .to_string()
+        })
         .collect();
     for id in &bad_ids {
-        assert!(!files.keys().any(|k| k.contains(id.as_str())), "a file of left-out sample {id}");
+        assert!(
+            !files.keys().any(|k| k.contains(id.as_str())),
+            "a file of left-out sample {id}"
+        );
     }
 
     // Every page: CSP, attribution, scripts only by src, links and
     // pictures that exist, a page weight (HTML + pictures) under 2 MB.
     let pages: Vec<&String> = files.keys().filter(|k| k.ends_with(".html")).collect();
-    assert_eq!(pages.len(), 2 + 6 + made.good.values().map(Vec::len).sum::<usize>());
+    assert_eq!(
+        pages.len(),
+        2 + 6 + made.good.values().map(Vec::len).sum::<usize>()
+    );
     for rel in &pages {
         let html = html_of(rel);
         assert!(html.contains(r#"<meta http-equiv="Content-Security-Policy" content="default-src &#39;none&#39;; script-src &#39;self&#39;; style-src &#39;self&#39;; img-src &#39;self&#39; data:"#), "{rel}");
-        assert!(html.contains("Imagery © Mapillary contributors (<a"), "{rel}");
+        assert!(
+            html.contains("Imagery © Mapillary contributors (<a"),
+            "{rel}"
+        );
         assert!(html.contains("Map data © <a href=\"https://www.openstreetmap.org/copyright\">OpenStreetMap contributors</a> (ODbL)"), "{rel}");
-        assert!(!html.contains("tile.openstreetmap.org"), "--no-tiles leaves tiles out of {rel}");
+        assert!(
+            !html.contains("tile.openstreetmap.org"),
+            "--no-tiles leaves tiles out of {rel}"
+        );
         assert!(!html.contains(" style="), "{rel}");
-        assert!(!html.contains(HOSTILE_MAKE) && !html.contains("<co>") && !html.contains("<dataset>") && !html.contains("<Black>"), "{rel}");
+        assert!(
+            !html.contains(HOSTILE_MAKE)
+                && !html.contains("<co>")
+                && !html.contains("<dataset>")
+                && !html.contains("<Black>"),
+            "{rel}"
+        );
         for (i, _) in html.match_indices("<script") {
-            assert!(html[i..].starts_with("<script src="), "inline script in {rel}");
+            assert!(
+                html[i..].starts_with("<script src="),
+                "inline script in {rel}"
+            );
         }
         let mut weight = html.len();
         for src in attr_values(&html, "src") {
             let f = resolve(rel, src);
-            let bytes = files.get(&f).unwrap_or_else(|| panic!("{rel}: {src} → {f} missing"));
+            let bytes = files
+                .get(&f)
+                .unwrap_or_else(|| panic!("{rel}: {src} → {f} missing"));
             if !f.ends_with(".js") {
                 weight += bytes.len();
             }
@@ -307,7 +439,10 @@ fn site_of_a_small_dataset() {
             }
             if href.contains("app/index.html#image=") {
                 // The app is published beside the site, not inside it.
-                assert!(href.starts_with(&"../".repeat(rel.matches('/').count() + 1)), "{rel}: {href}");
+                assert!(
+                    href.starts_with(&"../".repeat(rel.matches('/').count() + 1)),
+                    "{rel}: {href}"
+                );
                 continue;
             }
             let f = resolve(rel, href);
@@ -320,7 +455,10 @@ fn site_of_a_small_dataset() {
     // Escaped, not dropped.
     let first = &made.good["helsinki"][0].0;
     let sample = html_of(&format!("samples/helsinki/{first}.html"));
-    assert!(sample.contains("&lt;script&gt;alert(&quot;make&quot;)&lt;/script&gt; Max"), "{sample}");
+    assert!(
+        sample.contains("&lt;script&gt;alert(&quot;make&quot;)&lt;/script&gt; Max"),
+        "{sample}"
+    );
     assert!(sample.contains(&format!("https://www.mapillary.com/app/?pKey={first}")));
     assert!(sample.contains(&format!(r#"href="../../../app/index.html#image={first}""#)));
     assert!(sample.contains("2019-01-01 00:00:00 UTC"));
@@ -330,10 +468,13 @@ fn site_of_a_small_dataset() {
     let index = html_of("index.html");
     assert!(index.contains("<h2>Table 1</h2>"));
     assert!(index.contains("Test &lt;dataset&gt; &amp; co"));
-    assert!(index.contains(r#"<th class="num">image_points</th>"#), "yields columns");
+    assert!(
+        index.contains(r#"<th class="num">image_points</th>"#),
+        "yields columns"
+    );
     assert!(index.contains("espoo &amp; &lt;co&gt;"));
     assert!(index.matches("<svg").count() >= 6, "charts");
-    assert!(index.contains("2 samples were left out"));
+    assert!(index.contains("2 samples left out"));
     // Years 2019 to 2023 in the capture-year chart.
     for y in 2019..=2023 {
         assert!(index.contains(&format!(">{y}</text>")), "year {y}");
@@ -355,7 +496,10 @@ fn site_of_a_small_dataset() {
     let o2 = run("3", &[]);
     assert_eq!(o2.status.code(), Some(1));
     let again = snapshot(&out);
-    assert_eq!(again.keys().collect::<Vec<_>>(), files.keys().collect::<Vec<_>>());
+    assert_eq!(
+        again.keys().collect::<Vec<_>>(),
+        files.keys().collect::<Vec<_>>()
+    );
     assert!(again == files, "a rerun changed bytes");
     assert_eq!(mtimes(&out, &again), before, "a rerun touched files");
 
@@ -364,17 +508,102 @@ fn site_of_a_small_dataset() {
     let o3 = run("48", &["-q"]);
     assert_eq!(o3.status.code(), Some(1));
     let fresh_out = root.join("fresh");
-    let o4 = mapit(&["site", made.dataset.to_str().unwrap(), "-o", fresh_out.to_str().unwrap(), "--no-tiles", "--per-page", "48", "--title", "Test <dataset> & co", "-q"]);
+    let o4 = mapit(&[
+        "site",
+        made.dataset.to_str().unwrap(),
+        "-o",
+        fresh_out.to_str().unwrap(),
+        "--no-tiles",
+        "--per-page",
+        "48",
+        "--title",
+        "Test <dataset> & co",
+        "-q",
+    ]);
     assert_eq!(o4.status.code(), Some(1));
-    assert!(snapshot(&out) == snapshot(&fresh_out), "a rerun differs from a fresh run");
+    assert!(
+        snapshot(&out) == snapshot(&fresh_out),
+        "a rerun differs from a fresh run"
+    );
 
     // A non-empty directory that is not a site is refused, untouched.
-    let o5 = mapit(&["site", made.dataset.to_str().unwrap(), "-o", made.dataset.to_str().unwrap()]);
+    let o5 = mapit(&[
+        "site",
+        made.dataset.to_str().unwrap(),
+        "-o",
+        made.dataset.to_str().unwrap(),
+    ]);
     assert_eq!(o5.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o5.stderr).contains("is not a mapit site"));
     assert!(!made.dataset.join("index.html").exists());
 
     browser_check(&out);
+}
+
+/// A mask that does not decode: `mapit stats` cannot count the dataset,
+/// so the overview says so, and the site is written without that sample.
+#[test]
+fn unreadable_mask_leaves_the_sample_and_the_statistics_out() {
+    let root = tmp("site-badmask");
+    let dir = root.join("dataset/lund");
+    for sub in ["images", "semantic_masks"] {
+        std::fs::create_dir_all(dir.join(sub)).unwrap();
+    }
+    let mut views = serde_json::Map::new();
+    for (i, id) in ["11", "22"].iter().enumerate() {
+        std::fs::copy(
+            fixtures().join(format!("images/lund/{:02}.jpg", i + 1)),
+            dir.join(format!("images/{id}_undistorted.jpg")),
+        )
+        .unwrap();
+        views.insert(
+            format!("{id}_undistorted"),
+            serde_json::json!({"latlong": [55.6982 + i as f64 * 1e-4, 13.1945], "capture_time": 1_625_000_000_000i64}),
+        );
+    }
+    std::fs::write(
+        dir.join("semantic_masks/11.npy"),
+        encode(
+            Dtype::Bool,
+            &[MASK_SIZE, MASK_SIZE, NUM_CLASSES],
+            &vec![0; MASK_SIZE * MASK_SIZE * NUM_CLASSES],
+        ),
+    )
+    .unwrap();
+    let bad = dir.join("semantic_masks/22.npy");
+    std::fs::write(&bad, b"\x93NUMPY garbage").unwrap();
+    std::fs::write(
+        dir.join("dump.json"),
+        serde_json::json!({"s": {"views": views}}).to_string(),
+    )
+    .unwrap();
+    let out = root.join("site");
+    let o = mapit(&[
+        "site",
+        root.join("dataset").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--no-tiles",
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains(&format!("{}", bad.display())), "{stderr}");
+    assert!(stderr.contains("statistics not computed"), "{stderr}");
+    let index = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(index.contains("Statistics unavailable"));
+    assert!(index.contains("1 sample left out"));
+    assert!(out.join("samples/lund/11.html").is_file());
+    assert!(out.join("img/lund/11.mask.png").is_file());
+    assert!(!out.join("samples/lund/22.html").exists());
+    assert!(
+        !out.join("img/lund/22.thumb.jpg").exists(),
+        "nothing of a failed sample is written"
+    );
+    // No visibility masks in this dataset: the page says so instead of
+    // showing a broken picture.
+    let page = std::fs::read_to_string(out.join("samples/lund/11.html")).unwrap();
+    assert!(page.contains("No visibility mask"));
+    assert!(!out.join("img/lund/11.vis.png").exists());
 }
 
 /// Runs `tests/site/check-site.mjs` in headless Chromium when Node, the
@@ -384,19 +613,29 @@ fn browser_check(site: &Path) {
     let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
     let script = repo.join("tests/site/check-site.mjs");
     let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
-    let ready = repo.join("tests/site/node_modules/playwright-core").is_dir()
+    let ready = repo
+        .join("tests/site/node_modules/playwright-core")
+        .is_dir()
         && Path::new(&chromium).exists()
-        && Command::new("node").arg("--version").output().is_ok_and(|o| o.status.success());
+        && Command::new("node")
+            .arg("--version")
+            .output()
+            .is_ok_and(|o| o.status.success());
     if !ready {
         assert!(
             std::env::var_os("CI").is_none(),
             "CI must run the browser check: apt-get install chromium; npm ci --prefix tests/site"
         );
-        eprintln!("skipped the browser check: needs node, `npm ci --prefix tests/site` and {chromium}");
+        eprintln!(
+            "skipped the browser check: needs node, `npm ci --prefix tests/site` and {chromium}"
+        );
         return;
     }
     // Screenshots are kept as test artefacts in the target directory.
-    let shots = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).parent().unwrap().join("site-screenshots");
+    let shots = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .parent()
+        .unwrap()
+        .join("site-screenshots");
     let o = Command::new("node")
         .arg(&script)
         .arg("--site")
@@ -406,7 +645,11 @@ fn browser_check(site: &Path) {
         .env("CHROMIUM", &chromium)
         .output()
         .expect("run node");
-    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
     eprintln!("{text}");
     assert!(o.status.success(), "browser check failed:\n{text}");
 }

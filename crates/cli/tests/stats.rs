@@ -63,7 +63,20 @@ fn table_one_row_and_class_frequencies() {
         "views": {"1_undistorted": view("1", a, 1_563_721_048_460), "2_undistorted": view("2", b, 1_600_000_000_000),
                   "3_undistorted": view("3", c, 1_600_000_000_000), "4_undistorted": view("4", c, 0)},
         "cameras": {"1_undistorted": cam, "2_undistorted": cam, "3_undistorted": cam, "4_undistorted": cam}}});
-    std::fs::write(place.join("dump.json"), dump.to_string()).unwrap();
+    // MIA writes Python's bare NaN into dump.json (json.dump's allow_nan).
+    let text = dump.to_string().replace(
+        r#""capture_time":0"#,
+        r#""capture_time":0,"compass_angle":NaN"#,
+    );
+    std::fs::write(place.join("dump.json"), text).unwrap();
+    // A second place whose only mask is corrupt: counted as a pair, left out
+    // of the class counts, reported.
+    let broken = ds.join("broken");
+    write_sample(&broken, "9", 0);
+    std::fs::write(broken.join("semantic_masks/9.npy"), b"not a npy").unwrap();
+    let dump9 =
+        serde_json::json!({"s": {"views": {"9_undistorted": view("9", c, 0)}, "cameras": {}}});
+    std::fs::write(broken.join("dump.json"), dump9.to_string()).unwrap();
 
     let out = mapit(&["stats", ds.to_str().unwrap()]);
     assert!(
@@ -73,15 +86,27 @@ fn table_one_row_and_class_frequencies() {
     );
     let s: serde_json::Value =
         serde_json::from_slice(&std::fs::read(ds.join("stats.json")).unwrap()).unwrap();
-    assert_eq!(s["locations"], 1);
-    assert_eq!(s["pairs"], 3);
+    assert_eq!(s["locations"], 2);
+    assert_eq!(s["pairs"], 4);
+    let skipped = s["skipped"].as_array().unwrap();
+    assert!(
+        skipped.len() == 1 && skipped[0].as_str().unwrap().contains("9.npy"),
+        "{skipped:?}"
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("9.npy"));
 
     // Two overlapping discs (a, b) and a lone one (c): 3πr² − lens(d).
     let r: f64 = 112.0;
     let d = haversine(a, b);
     let lens = 2.0 * r * r * (d / (2.0 * r)).acos() - 0.5 * d * (4.0 * r * r - d * d).sqrt();
     let want = (3.0 * std::f64::consts::PI * r * r - lens) / 1e6;
-    let got = s["area_km2"].as_f64().unwrap();
+    let lund = s["places"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "lund")
+        .unwrap();
+    let got = lund["area_km2"].as_f64().unwrap();
     assert!(
         (got - want).abs() < 0.005 * want,
         "area {got} km², expected {want}"

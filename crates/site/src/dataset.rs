@@ -216,7 +216,11 @@ impl Splits {
                     let id = match id {
                         Value::String(s) => s.clone(),
                         Value::Number(n) => n.to_string(),
-                        other => return Err(err(format!("{stage}/{scene}: id {other} is not a string or integer"))),
+                        other => {
+                            return Err(err(format!(
+                                "{stage}/{scene}: id {other} is not a string or integer"
+                            )))
+                        }
                     };
                     m.insert(id, stage.clone());
                 }
@@ -342,7 +346,10 @@ pub fn decode_mask(bytes: &[u8]) -> Result<BevMask, SiteError> {
 /// Decodes a visibility ("flood") mask, `uint8 (224, 224)`.
 pub fn decode_visibility(bytes: &[u8]) -> Result<VisibilityMask, SiteError> {
     let a = npy::decode(bytes).map_err(|e| SiteError::Mask(e.to_string()))?;
-    if a.dtype != Dtype::U8 || a.shape != [MASK_SIZE, MASK_SIZE] || a.data.len() != MASK_SIZE * MASK_SIZE {
+    if a.dtype != Dtype::U8
+        || a.shape != [MASK_SIZE, MASK_SIZE]
+        || a.data.len() != MASK_SIZE * MASK_SIZE
+    {
         return Err(SiteError::Mask(format!(
             "expected uint8 (224, 224), found {:?} {:?}",
             a.dtype, a.shape
@@ -408,13 +415,17 @@ mod tests {
 
     #[test]
     fn python_nan_tokens_become_null_outside_strings() {
-        let src = br#"{"a": NaN, "b": [Infinity, -Infinity, 1.5], "c": "NaN \" Infinity", "d": -1}"#;
+        let src =
+            br#"{"a": NaN, "b": [Infinity, -Infinity, 1.5], "c": "NaN \" Infinity", "d": -1}"#;
         let v: Value = serde_json::from_slice(&python_json_to_json(src)).unwrap();
         assert!(v["a"].is_null());
         assert_eq!(v["b"], serde_json::json!([null, null, 1.5]));
         assert_eq!(v["c"], "NaN \" Infinity");
         assert_eq!(v["d"], -1);
-        assert!(matches!(python_json_to_json(b"{\"x\": 1}"), Cow::Borrowed(_)));
+        assert!(matches!(
+            python_json_to_json(b"{\"x\": 1}"),
+            Cow::Borrowed(_)
+        ));
     }
 
     #[test]
@@ -439,15 +450,24 @@ mod tests {
         assert_eq!(b.roll_pitch_yaw, Some([0.5, -2.0, 90.1]));
         assert_eq!(b.index, Some(3));
         let c = b.camera.as_ref().unwrap();
-        assert_eq!((c.model.as_deref(), c.width, c.height), (Some("PINHOLE"), Some(512), Some(384)));
+        assert_eq!(
+            (c.model.as_deref(), c.width, c.height),
+            (Some("PINHOLE"), Some(512), Some(384))
+        );
         assert_eq!(c.params, vec![400.0, 400.0, 256.0, 192.0]);
         assert!(matches!(parse_dump(b"[1, 2]"), Err(SiteError::Json { .. })));
-        assert!(matches!(parse_dump(b"{\"a\": "), Err(SiteError::Json { .. })));
+        assert!(matches!(
+            parse_dump(b"{\"a\": "),
+            Err(SiteError::Json { .. })
+        ));
     }
 
     #[test]
     fn split_files_by_scene_and_id() {
-        let s = Splits::parse(br#"{"train": {"lund": ["1", 2], "helsinki": ["3"]}, "val": {"lund": ["4"]}}"#).unwrap();
+        let s = Splits::parse(
+            br#"{"train": {"lund": ["1", 2], "helsinki": ["3"]}, "val": {"lund": ["4"]}}"#,
+        )
+        .unwrap();
         assert_eq!(s.stage("lund", "1"), Some("train"));
         assert_eq!(s.stage("lund", "2"), Some("train"));
         assert_eq!(s.stage("lund", "4"), Some("val"));
@@ -461,8 +481,20 @@ mod tests {
         assert_eq!(m.stage("lund", "4"), Some("val"));
         assert_eq!(m.stage("kotka", "9"), Some("test"));
         assert_eq!(m.stages, vec!["train", "val", "test"]);
-        for bad in [&b"[]"[..], br#"{"train": []}"#, br#"{"train": {"x": 1}}"#, br#"{"train": {"x": [null]}}"#, b"{"] {
-            assert!(matches!(Splits::parse(bad), Err(SiteError::Json { what: "split file", .. })));
+        for bad in [
+            &b"[]"[..],
+            br#"{"train": []}"#,
+            br#"{"train": {"x": 1}}"#,
+            br#"{"train": {"x": [null]}}"#,
+            b"{",
+        ] {
+            assert!(matches!(
+                Splits::parse(bad),
+                Err(SiteError::Json {
+                    what: "split file",
+                    ..
+                })
+            ));
         }
     }
 
@@ -496,7 +528,10 @@ mod tests {
         raw[9 * 5] = 1; // road at (0, 5)
         let m = decode_mask(&npy::encode(Dtype::Bool, &[224, 224, 9], &raw)).unwrap();
         assert!(m.get(0, 5, mapit_core::BevClass::Road));
-        assert!(matches!(decode_mask(&npy::encode(Dtype::U8, &[224, 224], &[0; 224 * 224])), Err(SiteError::Mask(_))));
+        assert!(matches!(
+            decode_mask(&npy::encode(Dtype::U8, &[224, 224], &[0; 224 * 224])),
+            Err(SiteError::Mask(_))
+        ));
         assert!(matches!(decode_mask(b"garbage"), Err(SiteError::Mask(_))));
         let v = decode_visibility(&npy::encode(Dtype::U8, &[224, 224], &[127; 224 * 224])).unwrap();
         assert_eq!(v.visible_count(), 0);

@@ -138,7 +138,10 @@ mod tests {
         // A long string of escapes is never cut inside an escape.
         let s = slug(&"/".repeat(200));
         let head = s.split("~h").next().unwrap();
-        assert!(head.len() % 3 == 0 && head.starts_with("~2F"), "{s}");
+        assert!(
+            head.len().is_multiple_of(3) && head.starts_with("~2F"),
+            "{s}"
+        );
     }
 
     #[test]

@@ -5,7 +5,7 @@
 //! source pixels it covers, fractions included): a 4× reduction of a
 //! cobbled street then shows grey cobbles, not the moiré that point
 //! sampling gives. Mask pictures take their colours from
-//! [`BevClass::color`] through [`BevMask::to_rgb`], the one palette the
+//! [`BevClass::color`](mapit_core::BevClass::color) through [`BevMask::to_rgb`], the one palette the
 //! CLI previews and the app use, so the legend on the site means the same
 //! thing as everywhere else.
 
@@ -54,14 +54,28 @@ pub const PHOTO_SIDE: usize = 1024;
 /// JPEG quality of thumbnails and re-encoded photos.
 pub const JPEG_QUALITY: u8 = 82;
 
-/// Decodes a JPEG into RGB8 (greyscale and CMYK are converted).
+/// Most bytes a thumbnail may take: a busy photo is encoded again at lower
+/// qualities until it fits, which keeps a gallery page of 48 pairs under
+/// 2 MB (street photos come out at 15–20 KB at [`JPEG_QUALITY`]).
+pub const THUMB_MAX_BYTES: usize = 30_000;
+
+/// Largest photo side decoded, pixels.
+pub const MAX_SIDE: usize = 8192;
+
+/// Decodes a JPEG into RGB8 (greyscale and CMYK are converted); photos
+/// wider or taller than [`MAX_SIDE`] are refused.
 pub fn decode_jpeg(bytes: &[u8]) -> Result<Rgb8, SiteError> {
     use zune_core::colorspace::ColorSpace;
     use zune_core::options::DecoderOptions;
     if !bytes.starts_with(&[0xFF, 0xD8]) {
         return Err(SiteError::JpegDecode("not a JPEG (no SOI marker)".into()));
     }
-    let options = DecoderOptions::default().jpeg_set_out_colorspace(ColorSpace::RGB);
+    // MIA's photos are at most 2048 px; a header claiming more than
+    // MAX_SIDE is refused before gigabytes are allocated for it.
+    let options = DecoderOptions::default()
+        .jpeg_set_out_colorspace(ColorSpace::RGB)
+        .set_max_width(MAX_SIDE)
+        .set_max_height(MAX_SIDE);
     let mut d = zune_jpeg::JpegDecoder::new_with_options(bytes, options);
     let data = d
         .decode()
@@ -159,8 +173,10 @@ pub fn downscale(img: &Rgb8, width: usize, height: usize) -> Rgb8 {
 /// reads it: standard tables keep every thumbnail readable by both.
 pub fn encode_jpeg(img: &Rgb8, quality: u8) -> Result<Vec<u8>, SiteError> {
     let (w, h) = (
-        u16::try_from(img.width).map_err(|_| SiteError::JpegEncode("wider than 65535 px".into()))?,
-        u16::try_from(img.height).map_err(|_| SiteError::JpegEncode("taller than 65535 px".into()))?,
+        u16::try_from(img.width)
+            .map_err(|_| SiteError::JpegEncode("wider than 65535 px".into()))?,
+        u16::try_from(img.height)
+            .map_err(|_| SiteError::JpegEncode("taller than 65535 px".into()))?,
     );
     let mut out = Vec::new();
     let mut e = jpeg_encoder::Encoder::new(&mut out, quality);
@@ -186,7 +202,14 @@ pub struct PhotoSet {
 pub fn photo_and_thumbnail(jpeg: &[u8]) -> Result<PhotoSet, SiteError> {
     let img = decode_jpeg(jpeg)?;
     let (tw, th) = fit(img.width, img.height, THUMB_SIDE);
-    let thumb = encode_jpeg(&downscale(&img, tw, th), JPEG_QUALITY)?;
+    let small = downscale(&img, tw, th);
+    let mut thumb = encode_jpeg(&small, JPEG_QUALITY)?;
+    for q in [65, 50, 35] {
+        if thumb.len() <= THUMB_MAX_BYTES {
+            break;
+        }
+        thumb = encode_jpeg(&small, q)?;
+    }
     let (pw, ph) = fit(img.width, img.height, PHOTO_SIDE);
     let photo = if (pw, ph) == (img.width, img.height) {
         jpeg.to_vec()
@@ -205,11 +228,12 @@ pub fn photo_and_thumbnail(jpeg: &[u8]) -> Result<PhotoSet, SiteError> {
 const HIDDEN_GREY: u16 = 150;
 
 fn rgb_png(width: usize, height: usize, rgb: &[u8]) -> Result<Vec<u8>, SiteError> {
-    let mut pm = tiny_skia::Pixmap::new(width as u32, height as u32).ok_or(SiteError::ImageSize {
-        width,
-        height,
-        bytes: rgb.len(),
-    })?;
+    let mut pm =
+        tiny_skia::Pixmap::new(width as u32, height as u32).ok_or(SiteError::ImageSize {
+            width,
+            height,
+            bytes: rgb.len(),
+        })?;
     for (px, c) in pm.data_mut().chunks_exact_mut(4).zip(rgb.chunks_exact(3)) {
         px.copy_from_slice(&[c[0], c[1], c[2], 255]);
     }
@@ -291,7 +315,10 @@ mod tests {
     fn area_average_is_exact_on_blocks_and_keeps_the_mean() {
         // 4×2 → 2×1: each output pixel is the mean of a 2×2 block.
         let px = |v: u8| [v, v, v];
-        let data: Vec<u8> = [10, 20, 100, 200, 30, 40, 0, 60].iter().flat_map(|&v| px(v)).collect();
+        let data: Vec<u8> = [10, 20, 100, 200, 30, 40, 0, 60]
+            .iter()
+            .flat_map(|&v| px(v))
+            .collect();
         let img = Rgb8::new(4, 2, data).unwrap();
         let d = downscale(&img, 2, 1);
         assert_eq!(d.data, vec![25, 25, 25, 90, 90, 90]);
@@ -303,14 +330,23 @@ mod tests {
         let d = downscale(&img, 13, 7);
         assert!(d.data.chunks(3).all(|c| c == [37, 120, 201]));
         // A fine checkerboard averages to mid grey instead of aliasing.
-        let cb: Vec<u8> = (0..64 * 64).flat_map(|i| px(if (i % 64 + i / 64) % 2 == 0 { 0 } else { 255 })).collect();
+        let cb: Vec<u8> = (0..64 * 64)
+            .flat_map(|i| px(if (i % 64 + i / 64) % 2 == 0 { 0 } else { 255 }))
+            .collect();
         let d = downscale(&Rgb8::new(64, 64, cb).unwrap(), 5, 5);
-        assert!(d.data.iter().all(|&v| (118..=137).contains(&v)), "{:?}", d.data);
+        assert!(
+            d.data.iter().all(|&v| (118..=137).contains(&v)),
+            "{:?}",
+            d.data
+        );
     }
 
     #[test]
     fn thumbnails_of_a_real_photo() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/fixtures/images/lund/01.jpg");
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../../shared/fixtures/images/lund/01.jpg"
+        );
         let Ok(jpeg) = std::fs::read(path) else {
             panic!("fixture {path} not found");
         };
@@ -318,24 +354,75 @@ mod tests {
         assert_eq!(set.original, (1024, 768));
         let t = decode_jpeg(&set.thumb).unwrap();
         assert_eq!((t.width, t.height), (320, 240));
-        assert!(set.thumb.len() < 60_000, "thumbnail of {} bytes", set.thumb.len());
+        assert!(
+            set.thumb.len() < 60_000,
+            "thumbnail of {} bytes",
+            set.thumb.len()
+        );
         // 1024 px fits the page size: the original bytes are kept.
         assert_eq!(set.photo, jpeg);
         // The thumbnail looks like the photo: mean colours agree.
         let orig = decode_jpeg(&jpeg).unwrap();
         let mean = |i: &Rgb8| i.data.iter().map(|&v| v as f64).sum::<f64>() / i.data.len() as f64;
         assert!((mean(&orig) - mean(&t)).abs() < 3.0);
-        assert!(matches!(photo_and_thumbnail(b"\xFF\xD8garbage"), Err(SiteError::JpegDecode(_))));
-        assert!(matches!(photo_and_thumbnail(b"GIF89a"), Err(SiteError::JpegDecode(_))));
-        assert!(matches!(photo_and_thumbnail(&jpeg[..jpeg.len() / 50]), Err(_)));
+        assert!(matches!(
+            photo_and_thumbnail(b"\xFF\xD8garbage"),
+            Err(SiteError::JpegDecode(_))
+        ));
+        assert!(matches!(
+            photo_and_thumbnail(b"GIF89a"),
+            Err(SiteError::JpegDecode(_))
+        ));
+        assert!(photo_and_thumbnail(&jpeg[..jpeg.len() / 50]).is_err());
+    }
+
+    #[test]
+    fn busy_thumbnails_are_encoded_smaller() {
+        // Noise is the worst case for JPEG: at quality 82 a 320 × 240 of
+        // it takes ~100 KB.
+        let mut x: u32 = 1;
+        let noise: Vec<u8> = (0..640 * 480 * 3)
+            .map(|_| {
+                x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                (x >> 24) as u8
+            })
+            .collect();
+        let img = Rgb8::new(640, 480, noise).unwrap();
+        let jpeg = encode_jpeg(&img, 95).unwrap();
+        let first = encode_jpeg(&downscale(&img, 320, 240), JPEG_QUALITY).unwrap();
+        assert!(
+            first.len() > THUMB_MAX_BYTES,
+            "noise should not fit at full quality"
+        );
+        let set = photo_and_thumbnail(&jpeg).unwrap();
+        assert!(set.thumb.len() < first.len());
+        let t = decode_jpeg(&set.thumb).unwrap();
+        assert_eq!((t.width, t.height), (320, 240));
+    }
+
+    #[test]
+    fn oversized_headers_are_refused() {
+        let img = Rgb8::new(16, 16, [1, 2, 3].repeat(256)).unwrap();
+        let mut jpeg = encode_jpeg(&img, 90).unwrap();
+        // SOF0: FF C0, length (2), precision (1), height (2), width (2).
+        let sof = jpeg.windows(2).position(|w| w == [0xFF, 0xC0]).unwrap();
+        jpeg[sof + 5..sof + 9].copy_from_slice(&[0x4E, 0x20, 0x4E, 0x20]); // 20000 × 20000
+        assert!(matches!(decode_jpeg(&jpeg), Err(SiteError::JpegDecode(_))));
     }
 
     #[test]
     fn jpeg_round_trip() {
-        let img = Rgb8::new(16, 8, [200, 30, 40].repeat(16 * 8)).unwrap();
-        let back = decode_jpeg(&encode_jpeg(&img, 90).unwrap()).unwrap();
-        assert_eq!((back.width, back.height), (16, 8));
-        assert!(back.data.chunks(3).all(|c| (c[0] as i32 - 200).abs() < 8 && (c[1] as i32 - 30).abs() < 8));
+        // Sizes that are not whole 16-pixel MCUs included (zune-jpeg
+        // rejects optimised Huffman tables there; see encode_jpeg).
+        for (w, h) in [(16, 8), (17, 9), (1, 1), (320, 240), (33, 7)] {
+            let img = Rgb8::new(w, h, [200, 30, 40].repeat(w * h)).unwrap();
+            let back = decode_jpeg(&encode_jpeg(&img, 90).unwrap()).unwrap();
+            assert_eq!((back.width, back.height), (w, h));
+            assert!(back
+                .data
+                .chunks(3)
+                .all(|c| (c[0] as i32 - 200).abs() < 8 && (c[1] as i32 - 30).abs() < 8));
+        }
     }
 
     #[test]
@@ -344,7 +431,9 @@ mod tests {
         m.set(0, 0, BevClass::Road, true);
         m.set(0, 1, BevClass::Building, true);
         m.set(0, 1, BevClass::Road, true); // building is painted over road
-        let mut vis = VisibilityMask { data: vec![0; 224 * 224] };
+        let mut vis = VisibilityMask {
+            data: vec![0; 224 * 224],
+        };
         vis.data[2] = mapit_core::mask::HIDDEN;
         let (w, h, px) = decode_png(&mask_png(&m, Some(&vis)).unwrap());
         assert_eq!((w, h), (224, 224));

@@ -49,7 +49,10 @@ pub fn points_js(place: &str, place_slug: &str, splits: &[String], points: &[Map
         c: Vec::with_capacity(points.len() * 2),
     };
     let (mut plon, mut plat) = (0i64, 0i64);
-    for p in points.iter().filter(|p| p.lat.is_finite() && p.lon.is_finite()) {
+    for p in points
+        .iter()
+        .filter(|p| p.lat.is_finite() && p.lon.is_finite())
+    {
         let (lon, lat) = (
             (p.lon * STEPS_PER_DEGREE).round() as i64,
             (p.lat * STEPS_PER_DEGREE).round() as i64,
@@ -78,16 +81,41 @@ mod tests {
     fn delta_coded_positions_decode_to_the_inputs() {
         let splits = vec!["train".to_string(), "val".to_string()];
         let pts = vec![
-            MapPoint { id_slug: "1".into(), split: 0, lat: 60.17012, lon: 24.94018 },
-            MapPoint { id_slug: "2".into(), split: 1, lat: 60.17015, lon: 24.94011 },
-            MapPoint { id_slug: "x".into(), split: 1, lat: f64::NAN, lon: 0.0 },
-            MapPoint { id_slug: "3".into(), split: 0, lat: -33.5, lon: -70.25 },
+            MapPoint {
+                id_slug: "1".into(),
+                split: 0,
+                lat: 60.17012,
+                lon: 24.94018,
+            },
+            MapPoint {
+                id_slug: "2".into(),
+                split: 1,
+                lat: 60.17015,
+                lon: 24.94011,
+            },
+            MapPoint {
+                id_slug: "x".into(),
+                split: 1,
+                lat: f64::NAN,
+                lon: 0.0,
+            },
+            MapPoint {
+                id_slug: "3".into(),
+                split: 0,
+                lat: -33.5,
+                lon: -70.25,
+            },
         ];
         let v = decode(&points_js("Hel\"</script>", "hel", &splits, &pts));
         assert_eq!(v["place"], "Hel\"</script>");
         assert_eq!(v["ids"], serde_json::json!(["1", "2", "3"]));
         assert_eq!(v["s"], serde_json::json!([0, 1, 0]));
-        let c: Vec<i64> = v["c"].as_array().unwrap().iter().map(|x| x.as_i64().unwrap()).collect();
+        let c: Vec<i64> = v["c"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_i64().unwrap())
+            .collect();
         let (mut lon, mut lat) = (0i64, 0i64);
         let mut got = Vec::new();
         for pair in c.chunks(2) {
@@ -97,7 +125,10 @@ mod tests {
         }
         let want = [(60.17012, 24.94018), (60.17015, 24.94011), (-33.5, -70.25)];
         for (g, w) in got.iter().zip(want) {
-            assert!((g.0 - w.0).abs() < 1e-9 && (g.1 - w.1).abs() < 1e-9, "{g:?} {w:?}");
+            assert!(
+                (g.0 - w.0).abs() < 1e-9 && (g.1 - w.1).abs() < 1e-9,
+                "{g:?} {w:?}"
+            );
         }
         assert_eq!(c[2], -7, "the second point is stored as a difference");
     }
@@ -118,5 +149,6 @@ mod tests {
         // 16-digit id in quotes and a comma (19), split and comma (2),
         // two short deltas (~6): well under 32 bytes a point.
         assert!(js.len() < 32_000_000, "{} bytes", js.len());
+        eprintln!("map points of a million images: {} bytes", js.len());
     }
 }

@@ -8,8 +8,8 @@
 //! `root` below is the way back to the site root from a page (`../../`).
 //!
 //! Every string that comes from the data is escaped with
-//! [`escape::html`] where it is printed and passed through
-//! [`escape::slug`] where it names a file.
+//! [`crate::escape::html`] where it is printed and passed through
+//! [`crate::escape::slug`] where it names a file.
 
 use std::collections::BTreeSet;
 use std::fmt::Write;
@@ -108,7 +108,9 @@ impl Default for SiteConfig {
 /// worker (MapLibre's, from a `blob:` URL) and fetch tiles.
 pub fn csp(cfg: &SiteConfig, map_page: bool) -> String {
     let tiles = cfg.tiles.as_ref().and_then(TileSource::origin);
-    let mut s = String::from("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:");
+    let mut s = String::from(
+        "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:",
+    );
     if map_page {
         s.push_str(" blob:");
         if let Some(t) = tiles {
@@ -127,7 +129,9 @@ pub fn csp(cfg: &SiteConfig, map_page: bool) -> String {
 /// The colour of a split on the map and in legends: MIA's three stages
 /// get fixed colours, unlisted samples grey, others a colour by position.
 pub fn split_color(name: &str, index: usize) -> &'static str {
-    const OTHERS: [&str; 6] = ["#9467bd", "#d62728", "#17becf", "#bcbd22", "#e377c2", "#8c564b"];
+    const OTHERS: [&str; 6] = [
+        "#9467bd", "#d62728", "#17becf", "#bcbd22", "#e377c2", "#8c564b",
+    ];
     match name {
         "train" => "#1f77b4",
         "val" => "#ff7f0e",
@@ -227,7 +231,7 @@ pub fn fmt_count(n: u64) -> String {
     let s = n.to_string();
     let mut out = String::with_capacity(s.len() + s.len() / 3);
     for (i, ch) in s.chars().enumerate() {
-        if i > 0 && (s.len() - i) % 3 == 0 {
+        if i > 0 && (s.len() - i).is_multiple_of(3) {
             out.push(',');
         }
         out.push(ch);
@@ -243,9 +247,22 @@ enum Section {
 }
 
 /// The page around `body`: head with CSP, header, footer.
-fn layout(cfg: &SiteConfig, path: &str, title: &str, active: Section, head: &str, body: &str) -> String {
+fn layout(
+    cfg: &SiteConfig,
+    path: &str,
+    title: &str,
+    active: Section,
+    head: &str,
+    body: &str,
+) -> String {
     let root = root_of(path);
-    let current = |s: Section| if s == active { r#" aria-current="page""# } else { "" };
+    let current = |s: Section| {
+        if s == active {
+            r#" aria-current="page""#
+        } else {
+            ""
+        }
+    };
     let map_page = active == Section::Map;
     let mut s = String::with_capacity(body.len() + 2048);
     let _ = write!(
@@ -257,6 +274,7 @@ fn layout(cfg: &SiteConfig, path: &str, title: &str, active: Section, head: &str
 <meta name="viewport" content="width=device-width, initial-scale=1">
 <meta http-equiv="Content-Security-Policy" content="{csp}">
 <title>{title} · {site}</title>
+<link rel="icon" href="{root}assets/favicon.svg" type="image/svg+xml">
 <link rel="stylesheet" href="{root}assets/site.css">
 {head}</head>
 <body>
@@ -300,7 +318,9 @@ fn class_legend() -> String {
             c.name()
         );
     }
-    s.push_str(r#"<li><span class="swatch sw-hidden"></span>shaded: hidden from the camera</li></ul>"#);
+    s.push_str(
+        r#"<li><span class="swatch sw-hidden"></span>shaded: hidden from the camera</li></ul>"#,
+    );
     s
 }
 
@@ -379,7 +399,10 @@ fn fmt_num(x: f64) -> String {
 const NEUTRAL: &str = "#5b7db1";
 
 fn figure(svg: String, caption: &str) -> String {
-    format!("<figure>{svg}<figcaption>{}</figcaption></figure>", html(caption))
+    format!(
+        "<figure>{svg}<figcaption>{}</figcaption></figure>",
+        html(caption)
+    )
 }
 
 /// The overview charts, each an inline `<svg>` in a `<figure>`.
@@ -408,7 +431,10 @@ pub fn overview_charts(s: &Summary) -> Vec<String> {
             color: NEUTRAL.into(),
         })
         .collect();
-    out.push(figure(svg::bar_chart("FPV/BEV pairs per place", &pairs), "Yield: FPV/BEV pairs per place."));
+    out.push(figure(
+        svg::bar_chart("FPV/BEV pairs per place", &pairs),
+        "Yield: FPV/BEV pairs per place.",
+    ));
     for p in &s.places {
         let Some(y) = &p.yields else { continue };
         let bars: Vec<Bar> = yield_entries(y)
@@ -430,7 +456,11 @@ pub fn overview_charts(s: &Summary) -> Vec<String> {
     let bars = |h: &[(String, u64)], color: &str| -> Vec<Bar> {
         h.iter()
             .map(|(k, c)| Bar {
-                label: if k.is_empty() { "(unknown)".into() } else { k.clone() },
+                label: if k.is_empty() {
+                    "(unknown)".into()
+                } else {
+                    k.clone()
+                },
                 value: *c as f64,
                 display: fmt_count(*c),
                 color: color.into(),
@@ -464,7 +494,13 @@ pub fn overview_charts(s: &Summary) -> Vec<String> {
 /// frequencies and weights, charts, and the list of galleries.
 /// `stats_error` explains a missing `summary`; `skipped` counts samples
 /// left out for unreadable files.
-pub fn overview_page(cfg: &SiteConfig, summary: Option<&Summary>, stats_error: Option<&str>, galleries: &[GalleryRef], skipped: usize) -> String {
+pub fn overview_page(
+    cfg: &SiteConfig,
+    summary: Option<&Summary>,
+    stats_error: Option<&str>,
+    galleries: &[GalleryRef],
+    skipped: usize,
+) -> String {
     let mut b = String::new();
     let total: usize = galleries.iter().map(|g| g.count).sum();
     let places: BTreeSet<&str> = galleries.iter().map(|g| g.place.as_str()).collect();
@@ -480,8 +516,9 @@ pub fn overview_page(cfg: &SiteConfig, summary: Option<&Summary>, stats_error: O
     if skipped > 0 {
         let _ = write!(
             b,
-            r#"<p class="notice">{} samples were left out because a file of theirs could not be read (the generator's output names each one).</p>"#,
-            fmt_count(skipped as u64)
+            r#"<p class="notice">{} sample{} left out because a file could not be read (the generator's output names each one).</p>"#,
+            fmt_count(skipped as u64),
+            if skipped == 1 { "" } else { "s" }
         );
     }
     match summary {
@@ -534,7 +571,11 @@ fn overview_stats(b: &mut String, s: &Summary) {
         s.area_km2,
         fmt_count(s.pairs as u64),
         fmt_count(s.camera_models as u64),
-        if types.is_empty() { "—".into() } else { types.join(", ") }
+        if types.is_empty() {
+            "—".into()
+        } else {
+            types.join(", ")
+        }
     );
     // Yields columns: the union of every place's numeric entries.
     let mut keys: Vec<String> = Vec::new();
@@ -682,7 +723,11 @@ pub fn map_page(cfg: &SiteConfig, places: &[MapPlace], splits: &[(String, usize)
 "#,
     );
     for p in places {
-        let _ = writeln!(head, r#"<script src="{}" defer></script>"#, html(&points_path(&p.name)));
+        let _ = writeln!(
+            head,
+            r#"<script src="{}" defer></script>"#,
+            html(&points_path(&p.name))
+        );
     }
     head.push_str("<script src=\"assets/map.js\" defer></script>\n");
     layout(cfg, "map.html", "Map", Section::Map, &head, &b)
@@ -710,23 +755,40 @@ impl GalleryItem {
 fn pager(b: &mut String, p: &Pagination, page: usize, href: impl Fn(usize) -> String) {
     b.push_str(r#"<nav class="pager" aria-label="Pages">"#);
     if page > 1 {
-        let _ = write!(b, r#"<a rel="prev" href="{}">‹ previous</a>"#, html(&href(page - 1)));
+        let _ = write!(
+            b,
+            r#"<a rel="prev" href="{}">‹ previous</a>"#,
+            html(&href(page - 1))
+        );
     } else {
         b.push_str(r#"<span class="off">‹ previous</span>"#);
     }
     for item in p.nav(page) {
         match item {
             NavItem::Page(n) if n == page => {
-                let _ = write!(b, r#"<span class="current" aria-current="page">{}</span>"#, fmt_count(n as u64));
+                let _ = write!(
+                    b,
+                    r#"<span class="current" aria-current="page">{}</span>"#,
+                    fmt_count(n as u64)
+                );
             }
             NavItem::Page(n) => {
-                let _ = write!(b, r#"<a href="{}">{}</a>"#, html(&href(n)), fmt_count(n as u64));
+                let _ = write!(
+                    b,
+                    r#"<a href="{}">{}</a>"#,
+                    html(&href(n)),
+                    fmt_count(n as u64)
+                );
             }
             NavItem::Gap => b.push_str(r#"<span class="gap">…</span>"#),
         }
     }
     if page < p.pages() {
-        let _ = write!(b, r#"<a rel="next" href="{}">next ›</a>"#, html(&href(page + 1)));
+        let _ = write!(
+            b,
+            r#"<a rel="next" href="{}">next ›</a>"#,
+            html(&href(page + 1))
+        );
     } else {
         b.push_str(r#"<span class="off">next ›</span>"#);
     }
@@ -735,7 +797,14 @@ fn pager(b: &mut String, p: &Pagination, page: usize, href: impl Fn(usize) -> St
 
 /// Gallery page `page` of a place's split; `items` are that page's
 /// samples (the caller slices them with [`Pagination::range`]).
-pub fn gallery_page(cfg: &SiteConfig, place: &str, split: &str, pagination: &Pagination, page: usize, items: &[GalleryItem]) -> String {
+pub fn gallery_page(
+    cfg: &SiteConfig,
+    place: &str,
+    split: &str,
+    pagination: &Pagination,
+    page: usize,
+    items: &[GalleryItem],
+) -> String {
     let path = gallery_path(place, split, page);
     let root = root_of(&path);
     let mut b = String::new();
@@ -778,7 +847,14 @@ pub fn gallery_page(cfg: &SiteConfig, place: &str, split: &str, pagination: &Pag
         b.push_str("<p>No pairs on this page.</p>");
     }
     pager(&mut b, pagination, page, href);
-    layout(cfg, &path, &format!("{place} · {split} · page {page}"), Section::Galleries, "", &b)
+    layout(
+        cfg,
+        &path,
+        &format!("{place} · {split} · page {page}"),
+        Section::Galleries,
+        "",
+        &b,
+    )
 }
 
 /// Where a sample page links to besides itself.
@@ -804,7 +880,8 @@ pub fn app_link(cfg: &SiteConfig, root: &str, id: &str) -> String {
 }
 
 fn fmt_opt(x: Option<f64>, decimals: usize) -> String {
-    x.map(|v| format!("{v:.decimals$}")).unwrap_or_else(|| "—".into())
+    x.map(|v| format!("{v:.decimals$}"))
+        .unwrap_or_else(|| "—".into())
 }
 
 /// A sample's page: the photo, the mask, the visibility mask, metadata and
@@ -840,7 +917,9 @@ pub fn sample_page(cfg: &SiteConfig, s: &Sample, nav: &SampleNav) -> String {
             html(&image_path(&s.place, id, ImageKind::Visibility))
         );
     } else {
-        b.push_str("<figure><figcaption>No visibility mask in the dataset.</figcaption></figure>\n");
+        b.push_str(
+            "<figure><figcaption>No visibility mask in the dataset.</figcaption></figure>\n",
+        );
     }
     b.push_str("</div>\n<h2>Metadata</h2>\n<table class=\"meta\"><tbody>\n");
     let mut row = |k: &str, v: String| {
@@ -854,7 +933,9 @@ pub fn sample_page(cfg: &SiteConfig, s: &Sample, nav: &SampleNav) -> String {
     row("Sequence", html(&v.sequence).into_owned());
     row(
         "Captured",
-        s.capture_time_ms().map(format_utc).unwrap_or_else(|| "—".into()),
+        s.capture_time_ms()
+            .map(format_utc)
+            .unwrap_or_else(|| "—".into()),
     );
     row(
         "Position (lat, lon)",
@@ -865,7 +946,10 @@ pub fn sample_page(cfg: &SiteConfig, s: &Sample, nav: &SampleNav) -> String {
             _ => "—".into(),
         },
     );
-    row("Heading (SfM, ° from north)", fmt_opt(m.computed_compass_angle, 1));
+    row(
+        "Heading (SfM, ° from north)",
+        fmt_opt(m.computed_compass_angle, 1),
+    );
     row("Compass (EXIF, °)", fmt_opt(v.compass_angle, 1));
     row(
         "Roll, pitch, yaw (°)",
@@ -883,7 +967,12 @@ pub fn sample_page(cfg: &SiteConfig, s: &Sample, nav: &SampleNav) -> String {
         "GPS (lat, lon, alt)",
         v.gps_position
             .as_ref()
-            .map(|g| g.iter().map(|x| format!("{x:.6}")).collect::<Vec<_>>().join(", "))
+            .map(|g| {
+                g.iter()
+                    .map(|x| format!("{x:.6}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            })
             .unwrap_or_else(|| "—".into()),
     );
     let cam = v.camera.clone().unwrap_or_default();
@@ -903,10 +992,18 @@ pub fn sample_page(cfg: &SiteConfig, s: &Sample, nav: &SampleNav) -> String {
         if cam.params.is_empty() {
             "—".into()
         } else {
-            cam.params.iter().map(|x| format!("{x:.2}")).collect::<Vec<_>>().join(", ")
+            cam.params
+                .iter()
+                .map(|x| format!("{x:.2}"))
+                .collect::<Vec<_>>()
+                .join(", ")
         },
     );
-    let make_model = format!("{} {}", m.make.as_deref().unwrap_or(""), m.model.as_deref().unwrap_or(""));
+    let make_model = format!(
+        "{} {}",
+        m.make.as_deref().unwrap_or(""),
+        m.model.as_deref().unwrap_or("")
+    );
     row(
         "Make and model",
         if make_model.trim().is_empty() {
@@ -915,31 +1012,54 @@ pub fn sample_page(cfg: &SiteConfig, s: &Sample, nav: &SampleNav) -> String {
             html(make_model.trim()).into_owned()
         },
     );
-    row("Camera type", html(m.camera_type.as_deref().unwrap_or("—")).into_owned());
+    row(
+        "Camera type",
+        html(m.camera_type.as_deref().unwrap_or("—")).into_owned(),
+    );
     row(
         "Original size",
         m.original_size
             .map(|(w, h)| format!("{w} × {h} px"))
             .unwrap_or_else(|| "—".into()),
     );
-    row("Uploaded by", html(m.creator.as_deref().unwrap_or("—")).into_owned());
+    row(
+        "Uploaded by",
+        html(m.creator.as_deref().unwrap_or("—")).into_owned(),
+    );
     row("Quality score", fmt_opt(m.quality_score, 2));
     b.push_str("</tbody></table>\n");
     b.push_str(r#"<nav class="pager" aria-label="Neighbours">"#);
     match &nav.prev {
         Some(p) => {
-            let _ = write!(b, r#"<a rel="prev" href="{}.html">‹ {}</a>"#, html(&slug(p)), html(p));
+            let _ = write!(
+                b,
+                r#"<a rel="prev" href="{}.html">‹ {}</a>"#,
+                html(&slug(p)),
+                html(p)
+            );
         }
         None => b.push_str(r#"<span class="off">‹ first</span>"#),
     }
     match &nav.next {
         Some(n) => {
-            let _ = write!(b, r#"<a rel="next" href="{}.html">{} ›</a>"#, html(&slug(n)), html(n));
+            let _ = write!(
+                b,
+                r#"<a rel="next" href="{}.html">{} ›</a>"#,
+                html(&slug(n)),
+                html(n)
+            );
         }
         None => b.push_str(r#"<span class="off">last ›</span>"#),
     }
     b.push_str("</nav>");
-    layout(cfg, &path, &format!("Image {id}"), Section::Galleries, "", &b)
+    layout(
+        cfg,
+        &path,
+        &format!("Image {id}"),
+        Section::Galleries,
+        "",
+        &b,
+    )
 }
 
 #[cfg(test)]
@@ -980,7 +1100,15 @@ mod tests {
     /// No text from the data appears unescaped; the only tags are the
     /// generator's own.
     fn assert_no_injection(page: &str) {
-        for bad in ["<script>alert", "<img src=x", "onerror=alert(1)>", "<td class=x>", "<place>", "<seq>", "\"quoted\""] {
+        for bad in [
+            "<script>alert",
+            "<img src=x",
+            "onerror=alert(1)>",
+            "<td class=x>",
+            "<place>",
+            "<seq>",
+            "\"quoted\"",
+        ] {
             assert!(!page.contains(bad), "unescaped {bad:?} in page");
         }
     }
@@ -988,13 +1116,26 @@ mod tests {
     #[test]
     fn sample_pages_escape_everything_from_the_data() {
         let s = hostile_sample();
-        let p = sample_page(&cfg(), &s, &SampleNav { prev: Some("<p>".into()), next: None, gallery_page: 2 });
+        let p = sample_page(
+            &cfg(),
+            &s,
+            &SampleNav {
+                prev: Some("<p>".into()),
+                next: None,
+                gallery_page: 2,
+            },
+        );
         assert_no_injection(&p);
         assert!(p.contains("&lt;script&gt;alert(1)&lt;/script&gt;"));
         assert!(p.contains("&quot;quoted&quot; &amp; &#39;single&#39;"));
         // Links are built from slugs and URL-encoded ids.
-        assert!(p.contains("https://www.mapillary.com/app/?pKey=%3Cimg%20src%3Dx%20onerror%3Dalert%281%29%3E"));
-        assert!(p.contains(&format!("../../{}", html(&image_path(&s.place, &s.view.id, ImageKind::Photo)))));
+        assert!(p.contains(
+            "https://www.mapillary.com/app/?pKey=%3Cimg%20src%3Dx%20onerror%3Dalert%281%29%3E"
+        ));
+        assert!(p.contains(&format!(
+            "../../{}",
+            html(&image_path(&s.place, &s.view.id, ImageKind::Photo))
+        )));
         assert!(p.contains(r#"href="~3Cp~3E.html""#));
         assert!(!p.contains(" style="), "the CSP forbids style attributes");
         assert!(!p.contains("<script"), "no script on sample pages");
@@ -1005,9 +1146,33 @@ mod tests {
         let s = hostile_sample();
         let c = cfg();
         let pages = [
-            overview_page(&c, None, Some("<boom>"), &[GalleryRef { place: s.place.clone(), split: s.split.clone(), count: 1 }], 0),
-            map_page(&c, &[MapPlace { name: s.place.clone(), count: 1 }], &[(s.split.clone(), 1)]),
-            gallery_page(&c, &s.place, &s.split, &Pagination::new(1, 48), 1, &[GalleryItem::of(&s)]),
+            overview_page(
+                &c,
+                None,
+                Some("<boom>"),
+                &[GalleryRef {
+                    place: s.place.clone(),
+                    split: s.split.clone(),
+                    count: 1,
+                }],
+                0,
+            ),
+            map_page(
+                &c,
+                &[MapPlace {
+                    name: s.place.clone(),
+                    count: 1,
+                }],
+                &[(s.split.clone(), 1)],
+            ),
+            gallery_page(
+                &c,
+                &s.place,
+                &s.split,
+                &Pagination::new(1, 48),
+                1,
+                &[GalleryItem::of(&s)],
+            ),
             sample_page(&c, &s, &SampleNav::default()),
         ];
         for p in &pages {
@@ -1052,29 +1217,60 @@ mod tests {
         assert!(!csp(&c, true).contains("tile.openstreetmap.org"));
         c.tiles = Some(TileSource::osm());
         let m = csp(&c, true);
-        assert!(m.contains("img-src 'self' data: blob: https://tile.openstreetmap.org;"), "{m}");
+        assert!(
+            m.contains("img-src 'self' data: blob: https://tile.openstreetmap.org;"),
+            "{m}"
+        );
         assert!(m.contains("connect-src 'self' https://tile.openstreetmap.org;"));
         assert!(m.contains("worker-src blob:"));
         assert!(!csp(&c, false).contains("tile"));
         // A template that is not a plain http(s) origin adds nothing.
-        c.tiles = Some(TileSource { url: "https://evil; script-src *;/{z}".into(), attribution: String::new() });
+        c.tiles = Some(TileSource {
+            url: "https://evil; script-src *;/{z}".into(),
+            attribution: String::new(),
+        });
         assert!(!csp(&c, true).contains("evil"));
-        assert_eq!(TileSource { url: "http://localhost:8080/t/{z}/{x}/{y}.png".into(), attribution: String::new() }.origin(), Some("http://localhost:8080"));
+        assert_eq!(
+            TileSource {
+                url: "http://localhost:8080/t/{z}/{x}/{y}.png".into(),
+                attribution: String::new()
+            }
+            .origin(),
+            Some("http://localhost:8080")
+        );
     }
 
     #[test]
     fn paths_and_relative_roots() {
-        assert_eq!(gallery_path("new_york", "train", 3), "gallery/new_york/train/3.html");
+        assert_eq!(
+            gallery_path("new_york", "train", 3),
+            "gallery/new_york/train/3.html"
+        );
         assert_eq!(sample_path("lund", "123"), "samples/lund/123.html");
-        assert_eq!(image_path("lund", "123", ImageKind::Thumb), "img/lund/123.thumb.jpg");
-        assert_eq!(sample_path("../..", "../x"), "samples/~2E.~2F../~2E.~2Fx.html");
+        assert_eq!(
+            image_path("lund", "123", ImageKind::Thumb),
+            "img/lund/123.thumb.jpg"
+        );
+        assert_eq!(
+            sample_path("../..", "../x"),
+            "samples/~2E.~2F../~2E.~2Fx.html"
+        );
         assert_eq!(root_of("index.html"), "");
         assert_eq!(root_of("samples/lund/1.html"), "../../");
         assert_eq!(root_of("gallery/a/b/1.html"), "../../../");
         let c = cfg();
-        assert_eq!(app_link(&c, "../../", "12 3"), "../../../app/index.html#image=12%203");
-        let abs = SiteConfig { app_url: "https://app.example/#image={id}".into(), ..cfg() };
-        assert_eq!(app_link(&abs, "../../", "1"), "https://app.example/#image=1");
+        assert_eq!(
+            app_link(&c, "../../", "12 3"),
+            "../../../app/index.html#image=12%203"
+        );
+        let abs = SiteConfig {
+            app_url: "https://app.example/#image={id}".into(),
+            ..cfg()
+        };
+        assert_eq!(
+            app_link(&abs, "../../", "1"),
+            "https://app.example/#image=1"
+        );
     }
 
     #[test]
@@ -1083,19 +1279,30 @@ mod tests {
         assert_eq!(fmt_count(999), "999");
         assert_eq!(fmt_count(1000), "1,000");
         assert_eq!(fmt_count(1_234_567), "1,234,567");
-        assert_eq!(order_splits(["zeta", UNASSIGNED, "test", "train", "alpha", "val", "train"]), vec!["train", "val", "test", "alpha", "zeta", UNASSIGNED]);
+        assert_eq!(
+            order_splits(["zeta", UNASSIGNED, "test", "train", "alpha", "val", "train"]),
+            vec!["train", "val", "test", "alpha", "zeta", UNASSIGNED]
+        );
         assert_ne!(split_color("train", 0), split_color("val", 1));
     }
 
     #[test]
     fn gallery_pages_link_neighbours_and_samples() {
         let c = cfg();
-        let items: Vec<GalleryItem> = (0..48).map(|i| GalleryItem { id: format!("{}", 1000 + i), captured: Some(1_625_000_000_000) }).collect();
+        let items: Vec<GalleryItem> = (0..48)
+            .map(|i| GalleryItem {
+                id: format!("{}", 1000 + i),
+                captured: Some(1_625_000_000_000),
+            })
+            .collect();
         let p = Pagination::new(1000, 48);
         let page = gallery_page(&c, "lund", "train", &p, 2, &items);
         assert!(page.contains(r#"<a rel="prev" href="1.html">"#));
         assert!(page.contains(r#"<a rel="next" href="3.html">"#));
-        assert!(page.contains(r#"href="21.html""#), "the last page is linked");
+        assert!(
+            page.contains(r#"href="21.html""#),
+            "the last page is linked"
+        );
         assert_eq!(page.matches("<li><a class=\"pair\"").count(), 48);
         assert!(page.contains(r#"href="../../../samples/lund/1000.html""#));
         assert!(page.contains(r#"src="../../../img/lund/1000.thumb.jpg""#));
@@ -1122,8 +1329,18 @@ mod tests {
             camera_models: 2,
             camera_types: Histogram::default(),
             places: vec![
-                PlaceSummary { name: "lund".into(), pairs: 5, area_km2: 1.0, yields: Some(serde_json::json!({"points": 100, "kept": 5, "note": "text"})) },
-                PlaceSummary { name: "<b>".into(), pairs: 2, area_km2: 0.2345, yields: None },
+                PlaceSummary {
+                    name: "lund".into(),
+                    pairs: 5,
+                    area_km2: 1.0,
+                    yields: Some(serde_json::json!({"points": 100, "kept": 5, "note": "text"})),
+                },
+                PlaceSummary {
+                    name: "<b>".into(),
+                    pairs: 2,
+                    area_km2: 0.2345,
+                    yields: None,
+                },
             ],
             class_frequency: [0.5, 0.01, 0.2, 0.0, 0.15, 0.0, 0.05, 0.02, 0.0],
             weights: MapperWeights {
@@ -1139,15 +1356,31 @@ mod tests {
     #[test]
     fn overview_shows_table_one_yields_classes_and_charts() {
         let s = summary();
-        let p = overview_page(&cfg(), Some(&s), None, &[GalleryRef { place: "lund".into(), split: "train".into(), count: 5 }], 3);
-        assert!(p.contains(r#"<td class="num">1.234</td>"#) || p.contains(r#"<td class="num">1.235</td>"#));
-        assert!(p.contains(r#"<th class="num">points</th>"#) && p.contains(r#"<th class="num">kept</th>"#));
+        let p = overview_page(
+            &cfg(),
+            Some(&s),
+            None,
+            &[GalleryRef {
+                place: "lund".into(),
+                split: "train".into(),
+                count: 5,
+            }],
+            3,
+        );
+        assert!(
+            p.contains(r#"<td class="num">1.234</td>"#)
+                || p.contains(r#"<td class="num">1.235</td>"#)
+        );
+        assert!(
+            p.contains(r#"<th class="num">points</th>"#)
+                && p.contains(r#"<th class="num">kept</th>"#)
+        );
         assert!(!p.contains(">note<"), "non-numeric yields are not columns");
         assert!(p.contains(r#"<td class="num">100</td>"#));
         assert!(p.contains("<td>&lt;b&gt;</td>"));
         assert!(p.contains("4.350") && p.contains("— (not predicted)"));
         assert!(p.contains("Apple &lt;iPhone&gt;"));
-        assert!(p.contains("3 samples were left out"));
+        assert!(p.contains("3 samples left out"));
         assert!(p.contains(r#"href="gallery/lund/train/1.html""#));
         // Charts: class frequency, pairs per place, lund's yields, models, types, years.
         assert_eq!(overview_charts(&s).len(), 6);
@@ -1161,7 +1394,20 @@ mod tests {
     fn map_page_loads_scripts_by_src_and_passes_colours_as_data() {
         let mut c = cfg();
         c.tiles = Some(TileSource::osm());
-        let p = map_page(&c, &[MapPlace { name: "lund".into(), count: 3 }, MapPlace { name: "a b".into(), count: 1 }], &[("train".into(), 3), ("val".into(), 1)]);
+        let p = map_page(
+            &c,
+            &[
+                MapPlace {
+                    name: "lund".into(),
+                    count: 3,
+                },
+                MapPlace {
+                    name: "a b".into(),
+                    count: 1,
+                },
+            ],
+            &[("train".into(), 3), ("val".into(), 1)],
+        );
         assert!(p.contains(r#"<script src="data/points-lund.js" defer>"#));
         assert!(p.contains(r#"<script src="data/points-a~20b.js" defer>"#));
         assert!(p.contains(r#"<img src="data/plot-lund.svg""#));

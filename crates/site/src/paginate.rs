@@ -154,7 +154,14 @@ mod tests {
         );
         assert_eq!(
             p.nav(20_834),
-            vec![Page(1), Gap, Page(20_831), Page(20_832), Page(20_833), Page(20_834)]
+            vec![
+                Page(1),
+                Gap,
+                Page(20_831),
+                Page(20_832),
+                Page(20_833),
+                Page(20_834)
+            ]
         );
         // No gap where nothing is left out.
         assert_eq!(

@@ -39,7 +39,7 @@ pub const BAR_AREA: f64 = WIDTH - LABEL_W - VALUE_W - 10.0;
 
 /// Labels longer than this many characters are cut (with `…`) so they fit
 /// the label column; the full text stays in the bar's tooltip.
-const MAX_LABEL_CHARS: usize = 26;
+const MAX_LABEL_CHARS: usize = 22;
 
 /// A horizontal bar chart, as an `<svg>` element to place in HTML.
 /// `title` is its accessible name. Bars keep their order; non-finite or
@@ -129,10 +129,17 @@ pub struct PlotPoint {
 }
 
 /// Side of a plot cell in pixels: positions are binned to cells this size.
-pub const CELL: f64 = 3.0;
+pub const CELL: f64 = 4.0;
+
+/// Side of the square drawn per occupied cell: a little larger than the
+/// cell, so a lone image is easy to see and a dense street draws solid.
+pub const MARKER: f64 = 5.0;
 
 /// Margin around the plotted area, pixels.
 const MARGIN: f64 = 8.0;
+
+/// Room kept free at the bottom for the scale bar, pixels.
+const SCALE_ROOM: f64 = 16.0;
 
 /// A standalone SVG document plotting `points` in an equirectangular
 /// projection scaled by cos(latitude) (true shape at city scale), fitted
@@ -140,7 +147,13 @@ const MARGIN: f64 = 8.0;
 /// colour)`) is one `<path>` of filled cells; later series are drawn over
 /// earlier ones. Points with non-finite coordinates or an unknown series
 /// are left out.
-pub fn points_plot(title: &str, points: &[PlotPoint], series: &[(&str, &str)], width: f64, height: f64) -> String {
+pub fn points_plot(
+    title: &str,
+    points: &[PlotPoint],
+    series: &[(&str, &str)],
+    width: f64,
+    height: f64,
+) -> String {
     let ok: Vec<&PlotPoint> = points
         .iter()
         .filter(|p| p.lat.is_finite() && p.lon.is_finite() && p.series < series.len())
@@ -170,29 +183,77 @@ pub fn points_plot(title: &str, points: &[PlotPoint], series: &[(&str, &str)], w
     let k = ((lat0 + lat1) / 2.0).to_radians().cos().max(0.01);
     // A lone point (or a line) still gets a ~200 m wide frame.
     let min_extent = 0.002;
-    let (ex, ey) = (((lon1 - lon0) * k).max(min_extent), (lat1 - lat0).max(min_extent));
+    let (ex, ey) = (
+        ((lon1 - lon0) * k).max(min_extent),
+        (lat1 - lat0).max(min_extent),
+    );
     let (cx, cy) = ((lon0 + lon1) / 2.0, (lat0 + lat1) / 2.0);
-    let (aw, ah) = (width - 2.0 * MARGIN - CELL, height - 2.0 * MARGIN - CELL);
+    let (aw, ah) = (
+        width - 2.0 * MARGIN - CELL,
+        height - 2.0 * MARGIN - CELL - SCALE_ROOM,
+    );
     let scale = (aw / ex).min(ah / ey);
     let mut cells: Vec<BTreeSet<(u32, u32)>> = vec![BTreeSet::new(); series.len()];
     for p in ok {
         let x = width / 2.0 + (p.lon - cx) * k * scale;
-        let y = height / 2.0 - (p.lat - cy) * scale;
+        let y = (height - SCALE_ROOM) / 2.0 - (p.lat - cy) * scale;
         let (ix, iy) = ((x / CELL).floor(), (y / CELL).floor());
         cells[p.series].insert((ix.max(0.0) as u32, iy.max(0.0) as u32));
     }
+    let off = (MARKER - CELL) / 2.0;
     for ((_, color), set) in series.iter().zip(&cells) {
         if set.is_empty() {
             continue;
         }
         let _ = write!(s, r#"<path fill="{}" d=""#, html(color));
         for (ix, iy) in set {
-            let _ = write!(s, "M{} {}h{CELL}v{CELL}h-{CELL}z", *ix as f64 * CELL, *iy as f64 * CELL);
+            let _ = write!(
+                s,
+                "M{} {}h{MARKER}v{MARKER}h-{MARKER}z",
+                *ix as f64 * CELL - off,
+                *iy as f64 * CELL - off
+            );
         }
         s.push_str(r#""/>"#);
     }
+    scale_bar(&mut s, scale, height);
     s.push_str("</svg>");
     s
+}
+
+/// Metres per degree of latitude (mean; the plot is a city wide, where
+/// this is good to half a per cent).
+const M_PER_DEG: f64 = 111_320.0;
+
+/// A scale bar in the bottom left corner: the longest of 1-2-5 × 10ⁿ
+/// metres that fits in a quarter of the width. `px_per_deg` is the plot's
+/// scale along a meridian.
+fn scale_bar(s: &mut String, px_per_deg: f64, height: f64) {
+    let px_per_m = px_per_deg / M_PER_DEG;
+    let max_px = 120.0;
+    let mut best = None;
+    for exp in 0..7 {
+        for m in [1.0, 2.0, 5.0] {
+            let metres = m * 10f64.powi(exp);
+            if metres * px_per_m <= max_px {
+                best = Some(metres);
+            }
+        }
+    }
+    let Some(metres) = best else { return };
+    let (len, y) = (metres * px_per_m, height - MARGIN);
+    let label = if metres >= 1000.0 {
+        format!("{} km", metres / 1000.0)
+    } else {
+        format!("{metres} m")
+    };
+    let _ = write!(
+        s,
+        r##"<path d="M{MARGIN} {:.1}v4h{len:.1}v-4" fill="none" stroke="#333" stroke-width="1.5"/><text x="{:.1}" y="{:.1}" font-size="11" font-family="sans-serif" fill="#333">{label}</text>"##,
+        y - 4.0,
+        MARGIN + len + 4.0,
+        y,
+    );
 }
 
 #[cfg(test)]
@@ -214,7 +275,9 @@ mod tests {
                             let a = a.expect("well-formed attribute");
                             (
                                 a.key.into_inner().to_string(),
-                                a.normalized_value(quick_xml::XmlVersion::Implicit1_0).unwrap().into_owned(),
+                                a.normalized_value(quick_xml::XmlVersion::Implicit1_0)
+                                    .unwrap()
+                                    .into_owned(),
                             )
                         })
                         .collect();
@@ -244,7 +307,12 @@ mod tests {
     fn bar_lengths_are_proportional_and_labels_escaped() {
         let svg = bar_chart(
             "Camera <models> & more",
-            &[bar("a", 10.0), bar("<b>&", 5.0), bar("c", 0.0), bar("d", f64::NAN)],
+            &[
+                bar("a", 10.0),
+                bar("<b>&", 5.0),
+                bar("c", 0.0),
+                bar("d", f64::NAN),
+            ],
         );
         let els = elements(&svg);
         let rects: Vec<f64> = els
@@ -306,7 +374,10 @@ mod tests {
             .filter(|p| !p.is_empty())
             .map(|p| {
                 let mut it = p.split(['h', ' ']);
-                (it.next().unwrap().parse().unwrap(), it.next().unwrap().parse().unwrap())
+                (
+                    it.next().unwrap().parse().unwrap(),
+                    it.next().unwrap().parse().unwrap(),
+                )
             })
             .collect()
     }
@@ -314,25 +385,58 @@ mod tests {
     #[test]
     fn plot_puts_points_inside_with_north_up() {
         let pts = [
-            PlotPoint { lat: 60.17, lon: 24.94, series: 0 },
-            PlotPoint { lat: 60.18, lon: 24.94, series: 1 }, // north of the first
-            PlotPoint { lat: 60.17, lon: 24.96, series: 1 }, // east of the first
-            PlotPoint { lat: f64::NAN, lon: 24.9, series: 0 },
-            PlotPoint { lat: 60.0, lon: 24.9, series: 7 },
+            PlotPoint {
+                lat: 60.17,
+                lon: 24.94,
+                series: 0,
+            },
+            PlotPoint {
+                lat: 60.18,
+                lon: 24.94,
+                series: 1,
+            }, // north of the first
+            PlotPoint {
+                lat: 60.17,
+                lon: 24.96,
+                series: 1,
+            }, // east of the first
+            PlotPoint {
+                lat: f64::NAN,
+                lon: 24.9,
+                series: 0,
+            },
+            PlotPoint {
+                lat: 60.0,
+                lon: 24.9,
+                series: 7,
+            },
         ];
-        let svg = points_plot("Hel<sinki>", &pts, &[("train", "#111111"), ("val", "#222222")], 400.0, 300.0);
+        let svg = points_plot(
+            "Hel<sinki>",
+            &pts,
+            &[("train", "#111111"), ("val", "#222222")],
+            400.0,
+            300.0,
+        );
         let els = elements(&svg);
-        let paths: Vec<&Vec<(String, String)>> =
-            els.iter().filter(|(n, _)| n == "path").map(|(_, a)| a).collect();
+        let paths: Vec<&Vec<(String, String)>> = els
+            .iter()
+            .filter(|(n, a)| n == "path" && a.iter().any(|(k, v)| k == "fill" && v != "none"))
+            .map(|(_, a)| a)
+            .collect();
         assert_eq!(paths.len(), 2);
         let a = path_cells(attr(paths[0], "d"));
         let b = path_cells(attr(paths[1], "d"));
         assert_eq!(a.len(), 1);
         assert_eq!(b.len(), 2);
         for &(x, y) in a.iter().chain(&b) {
-            assert!((0.0..=400.0 - CELL).contains(&x) && (0.0..=300.0 - CELL).contains(&y));
+            assert!((0.0..=400.0 - MARKER).contains(&x) && (0.0..=300.0 - MARKER).contains(&y));
         }
-        let (first, north, east) = (a[0], b.iter().find(|c| c.0 == a[0].0).unwrap(), b.iter().find(|c| c.1 == a[0].1).unwrap());
+        let (first, north, east) = (
+            a[0],
+            b.iter().find(|c| c.0 == a[0].0).unwrap(),
+            b.iter().find(|c| c.1 == a[0].1).unwrap(),
+        );
         assert!(north.1 < first.1, "north is up");
         assert!(east.0 > first.0, "east is right");
         // 0.01° of latitude is 1.11 km, 0.02° of longitude at 60° N 1.11 km too:
@@ -354,13 +458,71 @@ mod tests {
             (x % 1_000_000) as f64 / 1_000_000.0
         };
         let pts: Vec<PlotPoint> = (0..1_000_000)
-            .map(|i| PlotPoint { lat: 60.15 + 0.045 * rnd(), lon: 24.9 + 0.09 * rnd(), series: i % 3 })
+            .map(|i| PlotPoint {
+                lat: 60.15 + 0.045 * rnd(),
+                lon: 24.9 + 0.09 * rnd(),
+                series: i % 3,
+            })
             .collect();
-        let svg = points_plot("big", &pts, &[("train", "#1"), ("val", "#2"), ("test", "#3")], 480.0, 360.0);
+        let svg = points_plot(
+            "big",
+            &pts,
+            &[("train", "#1"), ("val", "#2"), ("test", "#3")],
+            480.0,
+            360.0,
+        );
         let max_cells = (480.0 / CELL) * (360.0 / CELL) * 3.0;
-        let drawn = svg.matches('M').count() as f64;
+        let drawn = svg.matches('M').count() as f64 - 1.0; // less the scale bar
         assert!(drawn <= max_cells, "{drawn} > {max_cells}");
         assert!(svg.len() < 2_000_000, "{} bytes", svg.len());
+    }
+
+    #[test]
+    fn scale_bar_measures_the_plot() {
+        // Two points 0.01° of latitude (1113 m) apart, fitted into the
+        // plot's height: the bar's length in pixels over its label in
+        // metres is the plot's pixels per metre.
+        let pts = [
+            PlotPoint {
+                lat: 60.17,
+                lon: 24.94,
+                series: 0,
+            },
+            PlotPoint {
+                lat: 60.18,
+                lon: 24.94,
+                series: 0,
+            },
+        ];
+        let svg = points_plot("x", &pts, &[("all", "#000000")], 400.0, 300.0);
+        let els = elements(&svg);
+        let bar = els
+            .iter()
+            .find(|(n, a)| n == "path" && attr(a, "fill") == "none")
+            .map(|(_, a)| attr(a, "d"))
+            .unwrap();
+        let len: f64 = bar
+            .split('h')
+            .nth(1)
+            .unwrap()
+            .split('v')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        let label_at = svg.rfind("</text>").unwrap();
+        let label = &svg[svg[..label_at].rfind('>').unwrap() + 1..label_at];
+        let metres: f64 = if let Some(km) = label.strip_suffix(" km") {
+            km.parse::<f64>().unwrap() * 1000.0
+        } else {
+            label.strip_suffix(" m").unwrap().parse().unwrap()
+        };
+        let plot_px_per_m = (300.0 - 2.0 * MARGIN - CELL - SCALE_ROOM) / 1113.2;
+        assert!(
+            (len / metres - plot_px_per_m).abs() < 0.01 * plot_px_per_m,
+            "{len} px for {label}"
+        );
+        assert!((24.0..=120.0).contains(&len));
     }
 
     #[test]
@@ -368,10 +530,30 @@ mod tests {
         let svg = points_plot("x", &[], &[("all", "#000000")], 200.0, 100.0);
         elements(&svg);
         assert!(svg.contains("no positions"));
-        let one = points_plot("x", &[PlotPoint { lat: 0.0, lon: 0.0, series: 0 }], &[("all", "#000000")], 200.0, 100.0);
-        let cells = path_cells(attr(elements(&one).iter().find(|(n, _)| n == "path").map(|(_, a)| a).unwrap(), "d"));
+        let one = points_plot(
+            "x",
+            &[PlotPoint {
+                lat: 0.0,
+                lon: 0.0,
+                series: 0,
+            }],
+            &[("all", "#000000")],
+            200.0,
+            100.0,
+        );
+        let cells = path_cells(attr(
+            elements(&one)
+                .iter()
+                .find(|(n, a)| n == "path" && attr(a, "fill") != "none")
+                .map(|(_, a)| a)
+                .unwrap(),
+            "d",
+        ));
         assert_eq!(cells.len(), 1);
-        // It is drawn in the middle.
-        assert!((cells[0].0 + CELL / 2.0 - 100.0).abs() <= CELL && (cells[0].1 + CELL / 2.0 - 50.0).abs() <= CELL);
+        // It is drawn in the middle (of the part above the scale bar).
+        assert!(
+            (cells[0].0 + MARKER / 2.0 - 100.0).abs() <= CELL
+                && (cells[0].1 + MARKER / 2.0 - (100.0 - SCALE_ROOM) / 2.0).abs() <= CELL
+        );
     }
 }
