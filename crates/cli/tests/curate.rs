@@ -5,7 +5,7 @@
 //! them, and the token appears in no output.
 
 mod common;
-use common::{fixtures, tmp};
+use common::{browser_check, fixtures, mapit, tmp};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -162,6 +162,44 @@ fn killed_runs_resume_to_the_same_dataset() {
         );
     }
     pandas_check(&reference.join("grand_junction"));
+}
+
+#[test]
+fn a_curated_dataset_gets_statistics_and_a_site() {
+    // The end-to-end path: the data engine against the stand-in,
+    // then `mapit stats` and `mapit site` on what it made, checked in
+    // headless Chromium.
+    let s = StandIn::start(Options::new(fixtures())).unwrap();
+    let dir = tmp("curate-site");
+    let cfg = config(&dir);
+    let token = write(&dir, "token", &format!("{TOKEN}\n"));
+    let data = dir.join("data");
+    let o = curate_cmd(&s, &cfg, &data, &token).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let masks = std::fs::read_dir(data.join("grand_junction/semantic_masks"))
+        .unwrap()
+        .count();
+    assert!(masks > 0);
+
+    let o = mapit(&["stats", data.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let stats: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(data.join("stats.json")).unwrap()).unwrap();
+    assert_eq!(stats["locations"], 1);
+    assert_eq!(stats["pairs"].as_u64().unwrap() as usize, masks);
+    assert!(stats["area_km2"].as_f64().unwrap() > 0.0);
+
+    let site = dir.join("site");
+    let o = mapit(&[
+        "site",
+        data.to_str().unwrap(),
+        "-o",
+        site.to_str().unwrap(),
+        "--no-tiles",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(site.join("index.html").is_file());
+    browser_check(&site);
 }
 
 /// Reads the dataset as MIA's Python does (pandas, numpy, strict JSON),

@@ -9,7 +9,7 @@
 //! yet; once it can, this test can take its output instead.
 
 mod common;
-use common::{fixtures, mapit, tmp};
+use common::{browser_check, fixtures, mapit, tmp};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -543,7 +543,7 @@ fn site_of_a_small_dataset() {
 /// A mask that does not decode: `mapit stats` cannot count the dataset,
 /// so the overview says so, and the site is written without that sample.
 #[test]
-fn unreadable_mask_leaves_the_sample_and_the_statistics_out() {
+fn unreadable_mask_leaves_the_sample_out() {
     let root = tmp("site-badmask");
     let dir = root.join("dataset/lund");
     for sub in ["images", "semantic_masks"] {
@@ -588,9 +588,9 @@ fn unreadable_mask_leaves_the_sample_and_the_statistics_out() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains(&format!("{}", bad.display())), "{stderr}");
-    assert!(stderr.contains("statistics not computed"), "{stderr}");
+    // The statistics leave the unreadable sample out instead of failing.
     let index = std::fs::read_to_string(out.join("index.html")).unwrap();
-    assert!(index.contains("Statistics unavailable"));
+    assert!(!index.contains("Statistics unavailable"));
     assert!(index.contains("1 sample left out"));
     assert!(out.join("samples/lund/11.html").is_file());
     assert!(out.join("img/lund/11.mask.png").is_file());
@@ -604,52 +604,4 @@ fn unreadable_mask_leaves_the_sample_and_the_statistics_out() {
     let page = std::fs::read_to_string(out.join("samples/lund/11.html")).unwrap();
     assert!(page.contains("No visibility mask"));
     assert!(!out.join("img/lund/11.vis.png").exists());
-}
-
-/// Runs `tests/site/check-site.mjs` in headless Chromium when Node, the
-/// test's npm packages and Chromium are installed (CI installs them; see
-/// tests/site/README.md); elsewhere the check is skipped with a note.
-fn browser_check(site: &Path) {
-    let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let script = repo.join("tests/site/check-site.mjs");
-    let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
-    let ready = repo
-        .join("tests/site/node_modules/playwright-core")
-        .is_dir()
-        && Path::new(&chromium).exists()
-        && Command::new("node")
-            .arg("--version")
-            .output()
-            .is_ok_and(|o| o.status.success());
-    if !ready {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must run the browser check: apt-get install chromium; npm ci --prefix tests/site"
-        );
-        eprintln!(
-            "skipped the browser check: needs node, `npm ci --prefix tests/site` and {chromium}"
-        );
-        return;
-    }
-    // Screenshots are kept as test artefacts in the target directory.
-    let shots = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .parent()
-        .unwrap()
-        .join("site-screenshots");
-    let o = Command::new("node")
-        .arg(&script)
-        .arg("--site")
-        .arg(site)
-        .arg("--screenshots")
-        .arg(&shots)
-        .env("CHROMIUM", &chromium)
-        .output()
-        .expect("run node");
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    eprintln!("{text}");
-    assert!(o.status.success(), "browser check failed:\n{text}");
 }

@@ -1,7 +1,7 @@
 //! Helpers shared by the CLI's integration tests.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// The shared fixtures folder (beside the repository).
@@ -25,4 +25,52 @@ pub fn tmp(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// Runs `tests/site/check-site.mjs` in headless Chromium when Node, the
+/// test's npm packages and Chromium are installed (CI installs them; see
+/// tests/site/README.md); elsewhere the check is skipped with a note.
+pub fn browser_check(site: &Path) {
+    let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let script = repo.join("tests/site/check-site.mjs");
+    let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
+    let ready = repo
+        .join("tests/site/node_modules/playwright-core")
+        .is_dir()
+        && Path::new(&chromium).exists()
+        && Command::new("node")
+            .arg("--version")
+            .output()
+            .is_ok_and(|o| o.status.success());
+    if !ready {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must run the browser check: apt-get install chromium; npm ci --prefix tests/site"
+        );
+        eprintln!(
+            "skipped the browser check: needs node, `npm ci --prefix tests/site` and {chromium}"
+        );
+        return;
+    }
+    // Screenshots are kept as test artefacts in the target directory.
+    let shots = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .parent()
+        .unwrap()
+        .join("site-screenshots");
+    let o = Command::new("node")
+        .arg(&script)
+        .arg("--site")
+        .arg(site)
+        .arg("--screenshots")
+        .arg(&shots)
+        .env("CHROMIUM", &chromium)
+        .output()
+        .expect("run node");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    eprintln!("{text}");
+    assert!(o.status.success(), "browser check failed:\n{text}");
 }
