@@ -13,7 +13,6 @@ use common::{browser_check, fixtures, mapit, tmp};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use mapit_bev::{visibility_mask, BevRenderer, Style};
 use mapit_core::mask::{MASK_SIZE, NUM_CLASSES};
