@@ -70,7 +70,8 @@ pub struct PlaceStats {
     pub pairs: usize,
     /// km² within 112 m of an image.
     pub area_km2: f64,
-    /// Curation yields as the engine saved them (`yields.json`), if any.
+    /// Curation yields: `yields.json` when present, else gathered from the
+    /// files `mapit curate` leaves (stage → count, numbered in order).
     pub yields: Option<serde_json::Value>,
 }
 
@@ -201,7 +202,7 @@ pub fn compute(dataset: &Path) -> Result<DatasetStats> {
         let yields = if yields_path.is_file() {
             Some(read_json(&yields_path)?)
         } else {
-            None
+            curation_yields(dir)
         };
         places.push(PlaceStats {
             name,
@@ -228,6 +229,59 @@ pub fn compute(dataset: &Path) -> Result<DatasetStats> {
         capture_year_histogram: years,
         skipped,
     })
+}
+
+/// The yield of every curation stage of a place `mapit curate` made, from
+/// the files it leaves: image points, metadata, each filter (its
+/// `filter_report.json`), keyframes, images and masks. Keys are numbered in
+/// stage order. `None` when none of those files exists.
+fn curation_yields(dir: &Path) -> Option<serde_json::Value> {
+    let mut y = serde_json::Map::new();
+    let rows = |name: &str| -> Option<usize> {
+        let bytes = std::fs::read(dir.join(name)).ok()?;
+        Some(mapit_table::Table::from_parquet(&bytes).ok()?.num_rows())
+    };
+    let count = |sub: &str, suffix: &str| -> Option<usize> {
+        let n = std::fs::read_dir(dir.join(sub))
+            .ok()?
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_str().is_some_and(|n| n.ends_with(suffix)));
+        Some(n.count())
+    };
+    if let Some(n) = rows("image_points.parquet") {
+        y.insert("1 image points".into(), n.into());
+    }
+    if let Some(n) = rows("image_metadata.parquet") {
+        y.insert("2 metadata".into(), n.into());
+    }
+    if let Ok(report) = read_json(&dir.join("filter_report.json")) {
+        for (i, st) in report["stages"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .enumerate()
+        {
+            if let (Some(name), Some(kept)) = (st["filter"].as_str(), st["kept"].as_u64()) {
+                y.insert(format!("3.{} {name}", i + 1), kept.into());
+            }
+        }
+    }
+    if let Ok(k) = read_json(&dir.join("keyframes.json")) {
+        let n: usize = k["sequences"]
+            .as_object()
+            .into_iter()
+            .flatten()
+            .map(|(_, v)| v.as_array().map_or(0, |a| a.len()))
+            .sum();
+        y.insert("4 keyframes".into(), n.into());
+    }
+    if let Some(n) = count("images", "_undistorted.jpg") {
+        y.insert("5 images".into(), n.into());
+    }
+    if let Some(n) = count("semantic_masks", ".npy") {
+        y.insert("6 BEV masks".into(), n.into());
+    }
+    (!y.is_empty()).then_some(serde_json::Value::Object(y))
 }
 
 /// km² within [`COVERAGE_RADIUS_M`] of any position, in a tangent plane at

@@ -188,6 +188,21 @@ fn a_curated_dataset_gets_statistics_and_a_site() {
     assert_eq!(stats["locations"], 1);
     assert_eq!(stats["pairs"].as_u64().unwrap() as usize, masks);
     assert!(stats["area_km2"].as_f64().unwrap() > 0.0);
+    // Yields of every stage, from the files the engine left, in funnel order.
+    let y = stats["places"][0]["yields"].as_object().unwrap();
+    // (The stand-in's coverage tiles hold no usable image ids, so metadata
+    // comes from the Graph searches alone and the funnel starts there.)
+    let counts: Vec<u64> = y
+        .iter()
+        .filter(|(k, _)| !k.starts_with("1 "))
+        .map(|(_, v)| v.as_u64().unwrap())
+        .collect();
+    assert!(counts.len() >= 6, "{y:?}");
+    assert!(
+        counts.windows(2).all(|w| w[0] >= w[1]),
+        "a funnel never grows: {y:?}"
+    );
+    assert_eq!(y["6 BEV masks"].as_u64().unwrap() as usize, masks);
 
     let site = dir.join("site");
     let o = mapit(&[
