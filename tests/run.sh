@@ -47,3 +47,5 @@ cargo build --locked --target wasm32-unknown-unknown -p mapit-mapper --no-defaul
 
 cargo test --locked --workspace --all-targets
 cargo test --locked --workspace --doc
+# Crate docs are part of the product: broken links fail the build.
+RUSTDOCFLAGS="-D warnings" cargo doc --locked --no-deps --workspace --quiet

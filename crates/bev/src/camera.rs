@@ -93,7 +93,12 @@ impl Placement {
     /// MIA's placement for a camera at `p` looking `heading` degrees
     /// clockwise from north, with the city's UTM `zone`.
     pub fn mia(p: LatLon, heading: f64, zone: UtmZone) -> Placement {
-        let MiaCanvas { width: w, height: hh, camera: cam, lat_c } = MiaCanvas::new(p, zone);
+        let MiaCanvas {
+            width: w,
+            height: hh,
+            camera: cam,
+            lat_c,
+        } = MiaCanvas::new(p, zone);
         let pivot = [w / 2.0, hh / 2.0];
         let (s, c) = (-heading).to_radians().sin_cos();
         let d = [cam[0] - pivot[0], cam[1] - pivot[1]];

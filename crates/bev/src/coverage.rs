@@ -35,7 +35,10 @@ pub struct Coverage<const C: usize, const L: usize> {
 impl<const C: usize, const L: usize> Coverage<C, L> {
     /// An empty grid.
     pub fn new(w: usize, h: usize) -> Self {
-        assert!(L >= C && L.is_multiple_of(4), "lanes must cover the classes");
+        assert!(
+            L >= C && L.is_multiple_of(4),
+            "lanes must cover the classes"
+        );
         Coverage {
             w,
             h,

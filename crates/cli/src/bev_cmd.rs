@@ -25,7 +25,7 @@ pub struct BevArgs {
     /// JSON array of {"id", "lat", "lon", "heading"} (degrees clockwise from north).
     #[arg(long, value_name = "FILE", required_unless_present = "bench")]
     pub poses: Option<PathBuf>,
-    /// Output directory: semantic_masks/<id>.npy, flood_fill/<id>.npy, preview/<id>.png.
+    /// Output directory: semantic_masks/ID.npy, flood_fill/ID.npy, preview/ID.png.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Built-in style (`mapit`, `mia-2024`) or a style TOML file.

@@ -497,17 +497,18 @@ pub fn classify_error(status: u16, body: &[u8]) -> ApiError {
         ErrorKind::RateLimited
     } else if is_transient == Some(true) {
         ErrorKind::Transient
-    } else if code == Some(190) || error_type.as_deref() == Some("OAuthException") || status == 401 {
+    } else if code == Some(190) || error_type.as_deref() == Some("OAuthException") || status == 401
+    {
         ErrorKind::InvalidToken
     } else if (500..600).contains(&status) {
-            ErrorKind::Server
-        } else if code == Some(100) || status == 404 {
-            ErrorKind::NotFound
-        } else if status == 403 {
-            ErrorKind::Forbidden
-        } else {
-            ErrorKind::BadRequest
-        };
+        ErrorKind::Server
+    } else if code == Some(100) || status == 404 {
+        ErrorKind::NotFound
+    } else if status == 403 {
+        ErrorKind::Forbidden
+    } else {
+        ErrorKind::BadRequest
+    };
     ApiError {
         status,
         kind,
@@ -625,7 +626,10 @@ mod tests {
         assert_eq!(e.kind, super::ErrorKind::RateLimited);
         assert_eq!(e.class(), super::ErrorClass::Retryable);
         let bad = br#"{"error":{"message":"Invalid OAuth access token.","type":"OAuthException","code":190}}"#;
-        assert_eq!(super::classify_error(400, bad).kind, super::ErrorKind::InvalidToken);
+        assert_eq!(
+            super::classify_error(400, bad).kind,
+            super::ErrorKind::InvalidToken
+        );
     }
 
     use super::*;

@@ -15,7 +15,7 @@
 //! the failure is permanent, out of the keyframe selection (stage 5 then
 //! picks the next image).
 //!
-//! [`write_dump`] assembles `dump.json` (OrienterNet's format, strict JSON:
+//! `write_dump` assembles `dump.json` (OrienterNet's format, strict JSON:
 //! a missing altitude or compass is `null`, never a bare `NaN`, §6.8) and
 //! `image_metadata_filtered_processed.parquet` from the records, and removes
 //! images that are no longer keyframes.

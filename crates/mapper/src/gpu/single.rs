@@ -163,7 +163,11 @@ impl Kernels {
         n: usize,
         heads: usize,
     ) -> Result<Vec<f32>, GpuError> {
-        if n == 0 || heads == 0 || !qkv.len().is_multiple_of(3 * n) || !(qkv.len() / (3 * n)).is_multiple_of(heads) {
+        if n == 0
+            || heads == 0
+            || !qkv.len().is_multiple_of(3 * n)
+            || !(qkv.len() / (3 * n)).is_multiple_of(heads)
+        {
             return Err(GpuError::Shape(format!(
                 "{} values are not {n} rows of 3 × {heads} heads",
                 qkv.len()

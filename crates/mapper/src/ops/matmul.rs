@@ -3,7 +3,7 @@
 //! `B` is always a weight-like operand packed once into column panels of
 //! [`NR`] (`[panel][k][NR]`, zero padded), so the inner kernel streams both
 //! operands contiguously; `A` is repacked per cache block. The K dimension is
-//! blocked by [`KC`] so a B block stays in L2 while it is reused by all row
+//! blocked by `KC` so a B block stays in L2 while it is reused by all row
 //! panels of a thread's M chunk. On x86-64 an AVX2+FMA copy of the kernel is
 //! chosen at run time; elsewhere the portable kernel auto-vectorises.
 
