@@ -40,18 +40,25 @@ fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
         .fold(0.0, f32::max)
 }
 
-#[test]
-fn predict_matches_the_pytorch_reference_end_to_end() {
-    let dir = tmp("predict-e2e");
-    let photo = reference_photo(&dir);
-    let out = dir.join("out");
-    // Camera and angles as the reference used them (golden/meta.json).
-    let r = mapit(&[
+/// `mapit predict` on the reference photo with the reference's camera,
+/// angles and size (golden/meta.json), plus `extra` arguments.
+fn predict_reference(
+    weights: &str,
+    photo: &Path,
+    out: &Path,
+    extra: &[&str],
+) -> std::process::Output {
+    let (weights, photo, out) = (
+        golden(weights),
+        photo.to_str().unwrap().to_string(),
+        out.to_str().unwrap().to_string(),
+    );
+    let mut args = vec![
         "predict",
         "--weights",
-        golden("weights.ckpt").to_str().unwrap(),
+        weights.to_str().unwrap(),
         "--image",
-        photo.to_str().unwrap(),
+        &photo,
         "--camera",
         "217.77777777777777,217.77777777777777,112,84",
         "--roll",
@@ -61,9 +68,18 @@ fn predict_matches_the_pytorch_reference_end_to_end() {
         "--resize",
         "160",
         "--out",
-        out.to_str().unwrap(),
-        "--dump-intermediates",
-    ]);
+        &out,
+    ];
+    args.extend_from_slice(extra);
+    mapit(&args)
+}
+
+#[test]
+fn predict_matches_the_pytorch_reference_end_to_end() {
+    let dir = tmp("predict-e2e");
+    let photo = reference_photo(&dir);
+    let out = dir.join("out");
+    let r = predict_reference("weights.ckpt", &photo, &out, &["--dump-intermediates"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let prob = npy(&out.join("lund01_prob.npy"));
     assert_eq!(prob.shape, vec![6, 100, 100]);
@@ -241,25 +257,7 @@ fn predict_on_wgpu_matches_the_reference() {
     let dir = tmp("predict-gpu");
     let photo = reference_photo(&dir);
     let out = dir.join("out");
-    let r = mapit(&[
-        "predict",
-        "--weights",
-        golden("weights.safetensors").to_str().unwrap(),
-        "--image",
-        photo.to_str().unwrap(),
-        "--camera",
-        "217.77777777777777,217.77777777777777,112,84",
-        "--roll",
-        "3",
-        "--pitch",
-        "-4",
-        "--resize",
-        "160",
-        "--backend",
-        "wgpu",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let r = predict_reference("weights.safetensors", &photo, &out, &["--backend", "wgpu"]);
     let err = String::from_utf8_lossy(&r.stderr);
     if !r.status.success()
         && err.contains("adapter")

@@ -7,51 +7,9 @@
 
 mod common;
 
-use common::{have_pyarrow, python, tmp_path};
+use common::{have_pyarrow, python, s, sample, tmp_path};
 use mapit_table::{Column, Table, TableError};
 
-fn s(v: &str) -> Option<String> {
-    Some(v.to_owned())
-}
-
-/// The same five rows `PY_SAMPLE` builds in Python.
-fn sample() -> Table {
-    Table::new(vec![
-        Column::utf8(
-            "id",
-            vec![s("1"), None, s(""), s("Zürich — 東京 🚲"), s("x")],
-        ),
-        Column::int64(
-            "captured_at",
-            vec![Some(i64::MIN), Some(-1), None, Some(0), Some(i64::MAX)],
-        ),
-        Column::float64(
-            "compass_angle",
-            vec![
-                Some(0.5),
-                None,
-                Some(-0.0),
-                Some(f64::INFINITY),
-                Some(1e-300),
-            ],
-        ),
-        Column::bool(
-            "is_pano",
-            vec![Some(true), Some(false), None, Some(true), None],
-        ),
-        Column::list_f64(
-            "geometry.coordinates",
-            vec![
-                Some(vec![Some(2.35), Some(48.85)]),
-                None,
-                Some(vec![]),
-                Some(vec![None, Some(1.0), None]),
-                Some(vec![Some(-1.5)]),
-            ],
-        ),
-    ])
-    .unwrap()
-}
 
 const PY_SAMPLE: &str = r#"
 import sys, math

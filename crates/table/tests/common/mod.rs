@@ -58,3 +58,49 @@ pub fn python(script: &str, args: &[&std::path::Path]) -> String {
     }
     stdout
 }
+
+use mapit_table::{Column, Table};
+
+pub fn s(v: &str) -> Option<String> {
+    Some(v.to_owned())
+}
+
+/// One column of every type, with every kind of null the format has (the
+/// same five rows `PY_SAMPLE` builds in Python).
+pub fn sample() -> Table {
+    Table::new(vec![
+        Column::utf8(
+            "id",
+            vec![s("1"), None, s(""), s("Zürich — 東京 🚲"), s("x")],
+        ),
+        Column::int64(
+            "captured_at",
+            vec![Some(i64::MIN), Some(-1), None, Some(0), Some(i64::MAX)],
+        ),
+        Column::float64(
+            "compass_angle",
+            vec![
+                Some(0.5),
+                None,
+                Some(-0.0),
+                Some(f64::INFINITY),
+                Some(1e-300),
+            ],
+        ),
+        Column::bool(
+            "is_pano",
+            vec![Some(true), Some(false), None, Some(true), None],
+        ),
+        Column::list_f64(
+            "geometry.coordinates",
+            vec![
+                Some(vec![Some(2.35), Some(48.85)]),
+                None,
+                Some(vec![]),
+                Some(vec![None, Some(1.0), None]),
+                Some(vec![Some(-1.5)]),
+            ],
+        ),
+    ])
+    .unwrap()
+}
