@@ -10,7 +10,6 @@ mod common;
 use common::{have_pyarrow, python, s, sample, tmp_path};
 use mapit_table::{Column, Table, TableError};
 
-
 const PY_SAMPLE: &str = r#"
 import sys, math
 import pyarrow as pa, pyarrow.parquet as pq, pandas as pd

@@ -6,7 +6,6 @@ mod common;
 use common::sample;
 use mapit_table::{Column, ColumnData, DataType, Table, TableError};
 
-
 #[test]
 fn every_type_round_trips() {
     let t = sample().with_metadata("mapit", "v1").with_metadata("k", "");
