@@ -24,23 +24,11 @@ pub fn decode(path: &Path) -> Result<Rgb8> {
 /// Decodes JPEG or PNG bytes.
 pub fn decode_bytes(bytes: &[u8]) -> Result<Rgb8> {
     if bytes.starts_with(&[0xFF, 0xD8]) {
-        use zune_core::colorspace::ColorSpace;
-        use zune_core::options::DecoderOptions;
-        let options = DecoderOptions::default().jpeg_set_out_colorspace(ColorSpace::RGB);
-        let mut d = zune_jpeg::JpegDecoder::new_with_options(bytes, options);
-        let data = d.decode().map_err(|e| anyhow::anyhow!("JPEG: {e:?}"))?;
-        let info = d.info().context("JPEG: no header")?;
-        let (width, height) = (info.width as usize, info.height as usize);
-        if data.len() != width * height * 3 {
-            bail!(
-                "JPEG: decoded {} bytes for {width}×{height} RGB",
-                data.len()
-            );
-        }
+        let img = mapit_mapillary::jpeg::decode_rgb(bytes, 16_384)?;
         Ok(Rgb8 {
-            width,
-            height,
-            data,
+            width: img.width as usize,
+            height: img.height as usize,
+            data: img.data,
         })
     } else if bytes.starts_with(b"\x89PNG") {
         let mut d = png::Decoder::new(std::io::Cursor::new(bytes));

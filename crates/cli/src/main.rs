@@ -82,15 +82,25 @@ enum FixturesCmd {
         /// The OSM fixture Overpass answers from, relative to --dir.
         #[arg(long, default_value = "osm/overpass-xml/neukolln.osm")]
         osm: String,
+        /// Add N synthetic copies of the recorded sequence, each 50 m further
+        /// east (for scale tests; not real data).
+        #[arg(long, default_value_t = 0)]
+        replicas: usize,
     },
 }
 
 fn serve_fixtures(cmd: FixturesCmd) -> anyhow::Result<bool> {
-    let FixturesCmd::Serve { dir, port, osm } = cmd;
+    let FixturesCmd::Serve {
+        dir,
+        port,
+        osm,
+        replicas,
+    } = cmd;
     let options = mapit_standin::Options {
         fixtures: dir.clone(),
         port,
         osm,
+        replicas,
     };
     let s = mapit_standin::StandIn::start(options)
         .map_err(|e| anyhow::anyhow!("cannot serve fixtures from {}: {e}", dir.display()))?;

@@ -341,3 +341,25 @@ fn a_rejected_token_stops_the_run_and_is_never_printed() {
         s.counts()
     );
 }
+
+#[test]
+fn requests_per_kept_pair_stay_under_1_3_at_scale() {
+    // The eight recorded images give 4 pairs, too few to amortise a place's
+    // fixed requests (Nominatim, tiles, one search, Overpass). The stand-in
+    // adds 24 synthetic copies of the recorded sequence, 50 m apart: the
+    // engine must then need at most 1.3 requests per kept FPV/BEV pair.
+    let mut o = mapit_standin::Options::new(fixtures());
+    o.replicas = 24;
+    let s = mapit_standin::StandIn::start(o).unwrap();
+    let out = out_dir("scale");
+    let report = run(&config(&s), &out);
+    let per_pair = report.requests_per_pair().expect("pairs were kept");
+    eprintln!("{}", report.request_line());
+    assert!(
+        report.kept_pairs() >= 50,
+        "only {} pairs: {}",
+        report.kept_pairs(),
+        report.request_line()
+    );
+    assert!(per_pair <= 1.3, "{}", report.request_line());
+}

@@ -60,6 +60,7 @@
 pub mod camera;
 pub mod filters;
 pub mod graph;
+pub mod jpeg;
 pub mod keyframes;
 pub mod mvt;
 pub mod projection;

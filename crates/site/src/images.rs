@@ -65,25 +65,11 @@ pub const MAX_SIDE: usize = 8192;
 /// Decodes a JPEG into RGB8 (greyscale and CMYK are converted); photos
 /// wider or taller than [`MAX_SIDE`] are refused.
 pub fn decode_jpeg(bytes: &[u8]) -> Result<Rgb8, SiteError> {
-    use zune_core::colorspace::ColorSpace;
-    use zune_core::options::DecoderOptions;
-    if !bytes.starts_with(&[0xFF, 0xD8]) {
-        return Err(SiteError::JpegDecode("not a JPEG (no SOI marker)".into()));
-    }
     // MIA's photos are at most 2048 px; a header claiming more than
     // MAX_SIDE is refused before gigabytes are allocated for it.
-    let options = DecoderOptions::default()
-        .jpeg_set_out_colorspace(ColorSpace::RGB)
-        .set_max_width(MAX_SIDE)
-        .set_max_height(MAX_SIDE);
-    let mut d = zune_jpeg::JpegDecoder::new_with_options(bytes, options);
-    let data = d
-        .decode()
-        .map_err(|e| SiteError::JpegDecode(format!("{e:?}")))?;
-    let info = d
-        .info()
-        .ok_or_else(|| SiteError::JpegDecode("no header".into()))?;
-    Rgb8::new(info.width as usize, info.height as usize, data)
+    let img = mapit_mapillary::jpeg::decode_rgb(bytes, MAX_SIDE as u32)
+        .map_err(|e| SiteError::JpegDecode(e.to_string()))?;
+    Rgb8::new(img.width as usize, img.height as usize, img.data)
 }
 
 /// The size of `width × height` scaled to fit in `max_side × max_side`,

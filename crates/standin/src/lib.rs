@@ -19,7 +19,9 @@
 //! `thumb_*_url` as one of the real Lund street photos, and serves an OSM
 //! fixture (Neukölln by default) *translated* so that its centre lies on
 //! the recorded sequence. Pixels, poses and maps are each real, but they do
-//! not belong together.
+//! not belong together. With [`Options::replicas`] the recorded sequence is
+//! also copied, shifted east 50 m per copy, under new ids: synthetic data for
+//! scale tests, never mixed into the default answers.
 //!
 //! Mapillary requests need `Authorization: OAuth MLY…`; anything else gets
 //! the recorded invalid-token error. Faults can be queued per service from
@@ -82,6 +84,11 @@ pub struct Options {
     pub port: u16,
     /// The OSM fixture Overpass answers from, relative to `fixtures`.
     pub osm: String,
+    /// Synthetic copies of the recorded sequence to add, each shifted 50 m
+    /// further east with its own image and sequence ids (0: none). For
+    /// measuring the engine at a scale the eight recorded images cannot
+    /// give; the copies are not real data.
+    pub replicas: usize,
 }
 
 impl Options {
@@ -91,6 +98,7 @@ impl Options {
             fixtures: fixtures.into(),
             port: 0,
             osm: "osm/overpass-xml/neukolln.osm".into(),
+            replicas: 0,
         }
     }
 }

@@ -107,6 +107,36 @@ impl Data {
                 }
             }
         }
+        // Synthetic copies (Options::replicas), each 50 m further east.
+        let originals: Vec<Value> = images.values().cloned().collect();
+        for r in 1..=o.replicas {
+            for v in &originals {
+                let mut c = v.clone();
+                let id = format!("{r}{}", v["id"].as_str().unwrap_or_default());
+                c["id"] = json!(id);
+                if let Some(seq) = v["sequence"].as_str() {
+                    c["sequence"] = json!(format!("{seq}r{r}"));
+                }
+                for key in ["geometry", "computed_geometry"] {
+                    let coords = &mut c[key]["coordinates"];
+                    if let (Some(lon), Some(lat)) = (coords[0].as_f64(), coords[1].as_f64()) {
+                        let dlon = 50.0 * r as f64 / (111_320.0 * lat.to_radians().cos());
+                        coords[0] = json!(lon + dlon);
+                    }
+                }
+                for key in [
+                    "thumb_256_url",
+                    "thumb_1024_url",
+                    "thumb_2048_url",
+                    "thumb_original_url",
+                ] {
+                    if c.get(key).is_some() {
+                        c[key] = json!(format!("{base}/cdn/{id}.jpg"));
+                    }
+                }
+                images.insert(id, c);
+            }
+        }
         let mut sequences = BTreeMap::new();
         for e in std::fs::read_dir(graph.join("image_ids"))? {
             let p = e?.path();

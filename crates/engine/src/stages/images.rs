@@ -84,15 +84,8 @@ fn classify_jpeg(r: &Response) -> Verdict {
 }
 
 fn decode_jpeg(bytes: &[u8]) -> Result<Rgb8Image, String> {
-    use zune_core::colorspace::ColorSpace;
-    use zune_core::options::DecoderOptions;
-    let options = DecoderOptions::default().jpeg_set_out_colorspace(ColorSpace::RGB);
-    let mut d = zune_jpeg::JpegDecoder::new_with_options(bytes, options);
-    let data = d
-        .decode()
-        .map_err(|e| format!("JPEG does not decode: {e:?}"))?;
-    let info = d.info().ok_or("JPEG has no header")?;
-    Rgb8Image::new(u32::from(info.width), u32::from(info.height), data).map_err(|e| e.to_string())
+    // Thumbnails are at most 2048 px; anything claiming more is refused.
+    mapit_mapillary::jpeg::decode_rgb(bytes, 8192).map_err(|e| e.to_string())
 }
 
 fn encode_jpeg(img: &Rgb8Image, quality: u8) -> Result<Vec<u8>, String> {
