@@ -132,12 +132,21 @@ pub fn run(args: BevArgs, v: Verbosity) -> Result<bool> {
     let scene_s = t_scene.elapsed().as_secs_f64();
     let load_s = t_load.elapsed().as_secs_f64();
     let stats = &renderer.scene().stats;
-    if data.stats.ways_missing_nodes > 0 && !v.quiet {
+    let st = &data.stats;
+    let dropped = st.ways_missing_nodes.saturating_sub(st.partial_ways);
+    if dropped > 0 && !v.quiet {
+        let hint = if args.keep_partial_ways {
+            "fewer than two of their nodes are in the data"
+        } else {
+            "they reference missing nodes; see --keep-partial-ways"
+        };
+        eprintln!("warning: {}: skipped {dropped} ways: {hint}", args.osm.display());
+    }
+    if st.partial_ways > 0 && v.verbose > 0 {
         eprintln!(
-            "warning: {}: skipped {} ways that reference {} missing nodes (see --keep-partial-ways)",
+            "{}: kept {} ways that cross the extract's edge, clipped to their present nodes",
             args.osm.display(),
-            data.stats.ways_missing_nodes,
-            data.stats.missing_node_refs
+            st.partial_ways
         );
     }
     if v.verbose > 0 {
