@@ -140,7 +140,10 @@ pub fn run(args: BevArgs, v: Verbosity) -> Result<bool> {
         } else {
             "they reference missing nodes; see --keep-partial-ways"
         };
-        eprintln!("warning: {}: skipped {dropped} ways: {hint}", args.osm.display());
+        eprintln!(
+            "warning: {}: skipped {dropped} ways: {hint}",
+            args.osm.display()
+        );
     }
     if st.partial_ways > 0 && v.verbose > 0 {
         eprintln!(
