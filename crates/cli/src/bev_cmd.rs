@@ -2,6 +2,7 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::LazyLock;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
@@ -288,6 +289,12 @@ pub fn run(args: BevArgs, v: Verbosity) -> Result<bool> {
     Ok(failed == 0)
 }
 
+/// The `.npy` headers of every mask file: the same bytes for every pose.
+static SEMANTIC_HEADER: LazyLock<Vec<u8>> =
+    LazyLock::new(|| npy::header(Dtype::Bool, &[MASK_SIZE, MASK_SIZE, NUM_CLASSES]));
+static FLOOD_HEADER: LazyLock<Vec<u8>> =
+    LazyLock::new(|| npy::header(Dtype::U8, &[MASK_SIZE, MASK_SIZE]));
+
 #[allow(clippy::too_many_arguments)]
 fn render_one(
     renderer: &BevRenderer,
@@ -310,10 +317,8 @@ fn render_one(
     let t1 = Instant::now();
     let vis = visibility_mask(mask, seed);
     let t2 = Instant::now();
-    let sem_header = npy::header(Dtype::Bool, &[MASK_SIZE, MASK_SIZE, NUM_CLASSES]);
-    fsio::write_atomic_parts(&sem, &[&sem_header, mask.as_bytes()])?;
-    let flood_header = npy::header(Dtype::U8, &[MASK_SIZE, MASK_SIZE]);
-    fsio::write_atomic_parts(&flood, &[&flood_header, &vis.data])?;
+    fsio::write_atomic_parts(&sem, &[&SEMANTIC_HEADER, mask.as_bytes()])?;
+    fsio::write_atomic_parts(&flood, &[&FLOOD_HEADER, &vis.data])?;
     if args.preview {
         let title = format!("{} {}", renderer.style().name, pose.id);
         fsio::write_atomic(

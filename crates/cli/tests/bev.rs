@@ -6,6 +6,18 @@ use common::{fixtures, mapit, tmp};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// `mapit bev --osm OSM --poses POSES --out OUT` plus `extra` arguments.
+fn bev(osm: &Path, poses: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let (o, p, d) = (
+        osm.to_str().unwrap(),
+        poses.to_str().unwrap(),
+        out.to_str().unwrap(),
+    );
+    let mut args = vec!["bev", "--osm", o, "--poses", p, "--out", d];
+    args.extend_from_slice(extra);
+    mapit(&args)
+}
+
 fn write_poses(dir: &Path, json: &str) -> PathBuf {
     let p = dir.join("poses.json");
     std::fs::write(&p, json).unwrap();
@@ -132,15 +144,7 @@ fn bad_poses_are_reported_one_by_one_and_the_rest_rendered() {
         ),
     );
     let out = dir.join("out");
-    let r = mapit(&[
-        "bev",
-        "--osm",
-        osm.to_str().unwrap(),
-        "--poses",
-        poses.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let r = bev(&osm, &poses, &out, &[]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(1), "{err}");
     assert!(
@@ -159,15 +163,7 @@ fn unreadable_and_error_osm_files_fail_with_their_name() {
     let poses = write_poses(&dir, "[]");
     let out = dir.join("out");
     let remark = fixtures().join("osm/overpass-edge/remark-runtime-error-01.xml");
-    let r = mapit(&[
-        "bev",
-        "--osm",
-        remark.to_str().unwrap(),
-        "--poses",
-        poses.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let r = bev(&remark, &poses, &out, &[]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(2));
     assert!(

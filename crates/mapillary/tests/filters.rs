@@ -8,10 +8,11 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use std::path::PathBuf;
+mod common;
+use common::entities;
 
 use mapit_mapillary::filters::{Column, FilterFn, Pipeline, Scalar, StageYield};
-use mapit_mapillary::graph::{parse_image, parse_image_ids, ImageEntity};
+use mapit_mapillary::graph::ImageEntity;
 
 const MODELS: [&str; 20] = [
     "hdr-as200v",
@@ -48,26 +49,6 @@ fn mia_yaml(with_models: bool) -> String {
     }
     y.push_str("    - value_in_list_filter:\n        name: \"camera_type_filter\"\n        key: \"camera_type\"\n        exclude: False\n        lst: \n          - \"perspective\"\n          - \"fisheye\"\n    - angle_discrip_filter:\n        thresh: 20\n        less_than: True\n    - loc_discrip_filter:\n        thresh: 3\n        less_than: True\n    - value_range_filter:\n        name: \"exif_filter\"\n        key: \"exif_orientation\"\n        from_v: 1\n        to_v: 1");
     y
-}
-
-fn entities() -> Vec<ImageEntity> {
-    let dir =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures/mapillary/graph");
-    let ids = parse_image_ids(
-        200,
-        &std::fs::read(dir.join("image_ids/7nfcwfvjdtphz7yj6zat6a.json")).unwrap(),
-    )
-    .unwrap();
-    ids.iter()
-        .map(|id| {
-            parse_image(
-                200,
-                &std::fs::read(dir.join(format!("{id}.json"))).unwrap(),
-                Some(id),
-            )
-            .unwrap()
-        })
-        .collect()
 }
 
 fn stage(filter: &str, input: usize, kept: usize) -> StageYield {

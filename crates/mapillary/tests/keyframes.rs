@@ -4,33 +4,14 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use std::path::PathBuf;
+mod common;
+use common::entities;
 
-use mapit_mapillary::graph::{parse_image, parse_image_ids, ImageEntity};
+use mapit_mapillary::graph::ImageEntity;
 use mapit_mapillary::keyframes::{
     group_by_sequence, select_keyframes, sequence_positions, KeyframeOptions,
 };
 use mapit_mapillary::projection::Projection;
-
-fn entities() -> Vec<ImageEntity> {
-    let dir =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures/mapillary/graph");
-    let ids = parse_image_ids(
-        200,
-        &std::fs::read(dir.join("image_ids/7nfcwfvjdtphz7yj6zat6a.json")).unwrap(),
-    )
-    .unwrap();
-    ids.iter()
-        .map(|id| {
-            parse_image(
-                200,
-                &std::fs::read(dir.join(format!("{id}.json"))).unwrap(),
-                Some(id),
-            )
-            .unwrap()
-        })
-        .collect()
-}
 
 #[test]
 fn recorded_sequence() {

@@ -10,11 +10,11 @@
 
 use std::time::Instant;
 
-use mapit_mapper::{CpuBackend, MapperConfig, ModelCamera, Tensor};
+use mapit_mapper::{CpuBackend, MapperConfig};
 
 #[path = "common/random_weights.rs"]
 mod random_weights;
-use random_weights::{random_weights, Rng};
+use random_weights::{bench_input, random_weights};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -30,20 +30,7 @@ fn main() {
     let model = CpuBackend::new(&weights);
     println!("built ViT-B/14 model in {:.2} s", t.elapsed().as_secs_f64());
 
-    let mut rng = Rng(42);
-    let image = Tensor::new(
-        vec![3, 512, 512],
-        (0..3 * 512 * 512).map(|_| rng.next()).collect(),
-    )
-    .expect("sized");
-    let camera = ModelCamera {
-        width: 512,
-        height: 512,
-        fx: 400.0,
-        fy: 400.0,
-        cx: 255.5,
-        cy: 255.5,
-    };
+    let (image, camera) = bench_input();
     let threads = mapit_mapper::ops::par::threads();
     let mut times = Vec::new();
     for i in 0..=runs {

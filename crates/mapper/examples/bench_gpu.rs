@@ -14,11 +14,11 @@
 use std::time::Instant;
 
 use mapit_mapper::wgpu::{request_device, GpuBackend};
-use mapit_mapper::{CpuBackend, MapperConfig, ModelCamera, Prediction, Tensor};
+use mapit_mapper::{CpuBackend, MapperConfig, Prediction, Tensor};
 
 #[path = "common/random_weights.rs"]
 mod random_weights;
-use random_weights::{random_weights, Rng};
+use random_weights::{bench_input, random_weights};
 
 fn max_diff(a: &Tensor, b: &Tensor) -> f32 {
     a.data()
@@ -72,20 +72,7 @@ fn main() {
         t.elapsed().as_secs_f64()
     );
 
-    let mut rng = Rng(42);
-    let image = Tensor::new(
-        vec![3, 512, 512],
-        (0..3 * 512 * 512).map(|_| rng.next()).collect(),
-    )
-    .expect("sized");
-    let camera = ModelCamera {
-        width: 512,
-        height: 512,
-        fx: 400.0,
-        fy: 400.0,
-        cx: 255.5,
-        cy: 255.5,
-    };
+    let (image, camera) = bench_input();
 
     let mut times = Vec::new();
     let mut last: Option<Prediction> = None;

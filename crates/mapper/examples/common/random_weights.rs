@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 
 use mapit_mapper::config::Need;
-use mapit_mapper::{MapperConfig, Tensor, Weights};
+use mapit_mapper::{MapperConfig, ModelCamera, Tensor, Weights};
 
 /// A xorshift generator: deterministic, dependency-free.
 pub struct Rng(pub u64);
@@ -56,4 +56,24 @@ pub fn random_weights(config: &MapperConfig) -> Weights {
         tensors.insert(name, Tensor::new(shape, data).expect("sized"));
     }
     Weights::from_tensors(tensors).expect("weights built from the expected list")
+}
+
+/// The benchmarks' input: a random 512×512 image and a centred camera with
+/// a 400 px focal length.
+pub fn bench_input() -> (Tensor, ModelCamera) {
+    let mut rng = Rng(42);
+    let image = Tensor::new(
+        vec![3, 512, 512],
+        (0..3 * 512 * 512).map(|_| rng.next()).collect(),
+    )
+    .expect("sized");
+    let camera = ModelCamera {
+        width: 512,
+        height: 512,
+        fx: 400.0,
+        fy: 400.0,
+        cx: 255.5,
+        cy: 255.5,
+    };
+    (image, camera)
 }
