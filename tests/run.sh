@@ -5,7 +5,8 @@
 # that the .npy and .parquet files load as MIA's Python code loads them);
 # Mesa's software Vulkan driver (lavapipe), on which the wgpu backend's tests
 # run when the machine has no GPU; Chromium and playwright-core (npm) for the
-# dataset site's browser test.
+# dataset site's and the browser app's tests; trunk and wasm-bindgen-cli
+# (crates.io) for the browser app (tests/web/run.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -49,3 +50,7 @@ cargo test --locked --workspace --all-targets
 cargo test --locked --workspace --doc
 # Crate docs are part of the product: broken links fail the build.
 RUSTDOCFLAGS="-D warnings" cargo doc --locked --no-deps --workspace --quiet
+
+# The browser app: its own cargo workspace, built by trunk and tested end to
+# end in headless Chromium against `mapit fixtures serve`.
+./tests/web/run.sh

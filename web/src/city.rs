@@ -30,13 +30,15 @@ pub struct Rendered {
 }
 
 impl City {
-    /// Parses an OSM PBF file.
-    pub fn from_pbf(bytes: &[u8]) -> Result<City, String> {
-        let data = mapit_osm::read_pbf(bytes)
-            .map_err(|e| format!("The sample extract could not be parsed: {e}"))?;
+    /// Parses OSM data in any format `mapit bev` reads (PBF, OSM XML,
+    /// Overpass JSON), with `mapit bev`'s default options, so the masks are
+    /// the CLI's. `what` names the data in messages.
+    pub fn parse(bytes: &[u8], what: &str) -> Result<City, String> {
+        let data =
+            mapit_osm::read_any(bytes).map_err(|e| format!("{what} could not be parsed: {e}"))?;
         let bounds = data
             .bbox()
-            .ok_or_else(|| "The sample extract holds no geometry.".to_string())?;
+            .ok_or_else(|| format!("{what} holds no map data here."))?;
         Ok(City {
             data,
             bounds,
@@ -52,6 +54,12 @@ impl City {
     /// The extract's extent.
     pub fn bounds(&self) -> Bounds {
         self.bounds
+    }
+
+    /// Whether a point lies inside the extract's extent.
+    pub fn contains(&self, p: LatLon) -> bool {
+        let b = self.bounds;
+        (b.min.lat..=b.max.lat).contains(&p.lat) && (b.min.lon..=b.max.lon).contains(&p.lon)
     }
 
     /// Renders `pose` in `style`, building that style's renderer first if
@@ -143,6 +151,50 @@ pub struct Layer {
     pub d: String,
 }
 
+/// Which overview line a way is: 0 rail, 1 path, 2 minor, 3 major road.
+fn line_kind(way: &mapit_osm::Way) -> Option<usize> {
+    Some(match (way.tags.get("highway"), way.tags.get("railway")) {
+        (Some(h), _) => match h {
+            "motorway" | "trunk" | "primary" | "secondary" | "tertiary" | "motorway_link"
+            | "trunk_link" | "primary_link" | "secondary_link" | "tertiary_link" => 3,
+            "footway" | "path" | "cycleway" | "pedestrian" | "steps" | "bridleway" => 1,
+            _ => 2,
+        },
+        (None, Some("rail" | "tram" | "light_rail" | "subway")) => 0,
+        _ => return None,
+    })
+}
+
+/// The extract's lines as GeoJSON for the web map (drawn where no raster
+/// tiles are available, e.g. offline), one feature per kind of line.
+pub fn lines_geojson(data: &OsmData) -> String {
+    let style = [
+        ("#82563c", 1.0),
+        ("#c9b77a", 0.8),
+        ("#8a8a92", 1.5),
+        ("#44444c", 3.0),
+    ];
+    let mut lines: Vec<Vec<Vec<[f64; 2]>>> = vec![Vec::new(); 4];
+    for way in &data.ways {
+        if let Some(k) = line_kind(way) {
+            lines[k].push(way.coords.iter().map(|c| [c.lon, c.lat]).collect());
+        }
+    }
+    let features: Vec<serde_json::Value> = lines
+        .into_iter()
+        .zip(style)
+        .filter(|(l, _)| !l.is_empty())
+        .map(|(l, (color, width))| {
+            serde_json::json!({
+                "type": "Feature",
+                "properties": {"color": color, "width": width},
+                "geometry": {"type": "MultiLineString", "coordinates": l},
+            })
+        })
+        .collect();
+    serde_json::json!({"type": "FeatureCollection", "features": features}).to_string()
+}
+
 /// The overview's layers: one path per kind of line, so the DOM holds four
 /// elements instead of one per way.
 pub fn overview_layers(data: &OsmData, proj: &Projection) -> Vec<Layer> {
@@ -150,15 +202,8 @@ pub fn overview_layers(data: &OsmData, proj: &Projection) -> Vec<Layer> {
     let classes = ["rail", "path", "minor", "major"];
     let mut ds: Vec<String> = classes.iter().map(|_| String::new()).collect();
     for way in &data.ways {
-        let kind = match (way.tags.get("highway"), way.tags.get("railway")) {
-            (Some(h), _) => match h {
-                "motorway" | "trunk" | "primary" | "secondary" | "tertiary" | "motorway_link"
-                | "trunk_link" | "primary_link" | "secondary_link" | "tertiary_link" => 3,
-                "footway" | "path" | "cycleway" | "pedestrian" | "steps" | "bridleway" => 1,
-                _ => 2,
-            },
-            (None, Some("rail" | "tram" | "light_rail" | "subway")) => 0,
-            _ => continue,
+        let Some(kind) = line_kind(way) else {
+            continue;
         };
         let d = &mut ds[kind];
         for (i, p) in way.coords.iter().enumerate() {
@@ -182,7 +227,7 @@ mod tests {
     #[test]
     fn sample_renders_and_reports_poses_outside_it() {
         let bytes = include_bytes!("../../static/sample/helsinki.osm.pbf");
-        let mut city = City::from_pbf(bytes).expect("the bundled sample parses");
+        let mut city = City::parse(bytes, "the sample").expect("the bundled sample parses");
         let pose = |lat, lon| Pose {
             id: "t".into(),
             lat,
@@ -200,7 +245,10 @@ mod tests {
             .err()
             .expect("a pose far north is outside");
         assert!(e.contains("outside"), "{e}");
-        assert!(City::from_pbf(b"not a pbf").is_err());
+        assert!(City::parse(b"not osm", "x")
+            .err()
+            .is_some_and(|e| e.starts_with("x could not be parsed")));
+        assert!(lines_geojson(city.data()).contains("MultiLineString"));
         assert!(city.render("nope", &pose(60.17, 24.95), || 0.0).is_err());
     }
 

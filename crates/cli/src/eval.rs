@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use mapit_core::metrics::{self, Scores, GRID};
 use mapit_core::npy::{self, Dtype};
 use mapit_core::BevClass;
 use serde::Serialize;
@@ -34,18 +35,7 @@ pub struct EvalArgs {
     pub json: Option<PathBuf>,
 }
 
-/// Mapper's grid inside the 224×224 mask: rows 12..112, columns 62..162.
-const ROW0: usize = 12;
-const COL0: usize = 62;
-const GRID: usize = 100;
-const FULL: usize = 224;
-
-#[derive(Default, Clone, Copy, Serialize)]
-struct Counts {
-    tp: u64,
-    fp: u64,
-    fn_: u64,
-}
+const FULL: usize = mapit_core::mask::MASK_SIZE;
 
 #[derive(Serialize)]
 struct Report {
@@ -118,8 +108,8 @@ pub fn run(args: EvalArgs, v: Verbosity) -> Result<bool> {
     if stems.is_empty() {
         bail!("no <id>_prob.npy files in {}", args.pred.display());
     }
-    let mut counts = [Counts::default(); 6];
-    let (mut samples, mut observable, mut missing) = (0, 0u64, Vec::new());
+    let mut scores = Scores::default();
+    let mut missing = Vec::new();
     for id in &stems {
         let Some(place) = gt.get(id) else {
             missing.push(id.clone());
@@ -150,67 +140,30 @@ pub fn run(args: EvalArgs, v: Verbosity) -> Result<bool> {
         } else {
             None
         };
-        // MIA's loader: crop, then (m − min) / (max − min + 1e-6); observable
-        // where that is 0.
-        let crop = |r: usize, c: usize| (ROW0 + r) * FULL + COL0 + c;
-        let conf: Vec<f64> = match &flood {
-            Some(f) => {
-                let vals: Vec<f64> = (0..GRID * GRID)
-                    .map(|i| f[crop(i / GRID, i % GRID)] as f64)
-                    .collect();
-                let (lo, hi) = vals
-                    .iter()
-                    .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
-                vals.iter().map(|x| (x - lo) / (hi - lo + 1e-6)).collect()
-            }
-            None => vec![0.0; GRID * GRID],
-        };
-        samples += 1;
-        for i in 0..GRID * GRID {
-            if valid[i] == 0 || conf[i] != 0.0 {
-                continue;
-            }
-            observable += 1;
-            let full = crop(i / GRID, i % GRID);
-            for (k, class) in BevClass::MAPPER.iter().enumerate() {
-                let y = mask[full * 9 + class.channel()] != 0;
-                let p = prob[k * GRID * GRID + i] > 0.5;
-                let c = &mut counts[k];
-                match (p, y) {
-                    (true, true) => c.tp += 1,
-                    (true, false) => c.fp += 1,
-                    (false, true) => c.fn_ += 1,
-                    (false, false) => {}
-                }
-            }
-        }
+        let valid: Vec<bool> = valid.iter().map(|&b| b != 0).collect();
+        let mask = mapit_core::BevMask::from_bytes(mask).with_context(|| format!("{id}: mask"))?;
+        scores.add(&prob, &metrics::observable(&valid, flood.as_deref()), &mask);
     }
-    if samples == 0 {
+    if scores.samples == 0 {
         bail!(
             "none of the {} predictions has a mask in {}",
             stems.len(),
             args.gt.display()
         );
     }
-    let iou: Vec<f64> = counts
-        .iter()
-        .map(|c| c.tp as f64 / ((c.tp + c.fp + c.fn_) as f64 + 1e-6))
-        .collect();
-    let (tp, all): (u64, u64) = counts
-        .iter()
-        .fold((0, 0), |(a, b), c| (a + c.tp, b + c.tp + c.fp + c.fn_));
+    let iou = scores.iou();
     let report = Report {
-        samples,
+        samples: scores.samples,
         missing_ground_truth: missing,
-        observable_pixels: observable,
+        observable_pixels: scores.observable,
         iou: BevClass::MAPPER
             .iter()
             .zip(&iou)
             .map(|(c, v)| (c.name().to_string(), *v))
             .collect(),
-        miou_macro: iou.iter().sum::<f64>() / 6.0,
-        miou_road_sidewalk: (iou[0] + iou[2]) / 2.0,
-        miou_pooled: if all > 0 { tp as f64 / all as f64 } else { 0.0 },
+        miou_macro: scores.miou_macro(),
+        miou_road_sidewalk: scores.miou_road_sidewalk(),
+        miou_pooled: scores.miou_pooled(),
     };
     println!("{:<22}{:>8}", "class", "IoU");
     for (name, v) in &report.iou {

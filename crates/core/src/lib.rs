@@ -15,6 +15,8 @@
 //!   uses to size its crops.
 //! - [`BevMask`]: a 224×224×9 boolean mask, and [`npy`] to write it (and the
 //!   visibility mask) in NumPy's `.npy` format.
+//! - [`metrics`]: MIA's per-class IoU over the observable area, for
+//!   `mapit eval` and the browser app alike.
 //! - [`wire`]: the protobuf wire-format reader used by OSM PBF and Mapillary
 //!   vector tiles.
 #![warn(missing_docs)]
@@ -22,6 +24,7 @@
 pub mod class;
 pub mod geo;
 pub mod mask;
+pub mod metrics;
 pub mod npy;
 pub mod pose;
 pub mod utm;

@@ -153,6 +153,15 @@ pub(crate) fn serve_connection(stream: TcpStream, state: &State) {
         let close = req
             .header("connection")
             .is_some_and(|c| c.eq_ignore_ascii_case("close"));
+        if req.method == "OPTIONS" {
+            // A CORS preflight (the browser app sends `Authorization`, so
+            // every Graph and tile request has one). It is no request to
+            // the service: it neither counts nor consumes a fault.
+            if !write_preflight(&mut out, close) || close {
+                break;
+            }
+            continue;
+        }
         let (service, response) = routes::handle(state, &req);
         let fault = service.and_then(|s| {
             *state.counts.lock().expect("counts").entry(s).or_default() += 1;
@@ -180,7 +189,7 @@ pub(crate) fn serve_connection(stream: TcpStream, state: &State) {
                 // empty answer arrives truncated.
                 let declared = response.body.len().max(1);
                 let head = format!(
-                    "HTTP/1.1 {} {}\r\nContent-Type: {}\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
+                    "HTTP/1.1 {} {}\r\nContent-Type: {}\r\nContent-Length: {}\r\n{CORS}Connection: close\r\n\r\n",
                     response.status,
                     reason(response.status),
                     response.content_type,
@@ -198,9 +207,27 @@ pub(crate) fn serve_connection(stream: TcpStream, state: &State) {
     }
 }
 
+/// The real services answer browsers from any origin (Mapillary's Graph
+/// API and tiles, Overpass, Nominatim all send `Access-Control-Allow-Origin:
+/// *`), so the stand-in does too: the browser app is tested against it from
+/// another origin, as it runs in production.
+const CORS: &str = "Access-Control-Allow-Origin: *\r\n";
+
+fn write_preflight(out: &mut TcpStream, close: bool) -> bool {
+    let head = format!(
+        "HTTP/1.1 204 No Content\r\n{CORS}Access-Control-Allow-Methods: GET, POST, OPTIONS\r\n\
+         Access-Control-Allow-Headers: Authorization, Content-Type\r\nAccess-Control-Max-Age: 600\r\n\
+         Content-Length: 0\r\n{}\r\n",
+        if close { "Connection: close\r\n" } else { "" }
+    );
+    out.write_all(head.as_bytes())
+        .and_then(|_| out.flush())
+        .is_ok()
+}
+
 fn write_response(out: &mut TcpStream, r: &Response, close: bool) -> bool {
     let head = format!(
-        "HTTP/1.1 {} {}\r\nContent-Type: {}\r\nContent-Length: {}\r\n{}\r\n",
+        "HTTP/1.1 {} {}\r\nContent-Type: {}\r\nContent-Length: {}\r\n{CORS}{}\r\n",
         r.status,
         reason(r.status),
         r.content_type,

@@ -23,8 +23,11 @@
 //! also copied, shifted east 50 m per copy, under new ids: synthetic data for
 //! scale tests, never mixed into the default answers.
 //!
-//! Mapillary requests need `Authorization: OAuth MLY…`; anything else gets
-//! the recorded invalid-token error. Faults can be queued per service from
+//! Mapillary requests need `Authorization: OAuth MLY…`; anything else, and
+//! any token containing `revoked`, gets the recorded invalid-token error.
+//! Every answer carries `Access-Control-Allow-Origin: *` and CORS
+//! preflights are answered, as the real services do, so the browser app can
+//! be tested against it from another origin. Faults can be queued per service from
 //! the API ([`StandIn::inject`]) or over HTTP (`POST
 //! /_control/fault?service=graph&kind=429&times=2`, see [`Fault`]), which is
 //! how an out-of-process run (`mapit fixtures serve`) is driven.

@@ -233,7 +233,9 @@ fn mapillary_auth(state: &State, req: &Request) -> Option<Response> {
         .header("authorization")
         .and_then(|h| h.strip_prefix("OAuth "))
     {
-        Some(t) if t.starts_with("MLY") && t.len() > 10 => None,
+        // A well-formed token the server has revoked, for clients' error
+        // paths: anything with "revoked" in it.
+        Some(t) if t.starts_with("MLY") && t.len() > 10 && !t.contains("revoked") => None,
         _ => Some(Response::json(401, state.data.bad_token_body.clone())),
     }
 }

@@ -269,3 +269,60 @@ fn faults_are_served_in_order_then_the_real_answer() {
     let counts = json(&get(&s, "/_control/counts", &[]).1);
     assert_eq!(counts["cdn"], 1);
 }
+
+/// The raw response head of one request.
+fn head_of(s: &StandIn, raw_request: &str) -> String {
+    let mut c = TcpStream::connect(s.addr()).unwrap();
+    c.write_all(raw_request.as_bytes()).unwrap();
+    let mut raw = Vec::new();
+    let _ = c.read_to_end(&mut raw);
+    let split = raw.windows(4).position(|w| w == b"\r\n\r\n").unwrap();
+    String::from_utf8_lossy(&raw[..split]).to_lowercase()
+}
+
+#[test]
+fn browsers_get_cors_answers_and_preflights_cost_nothing() {
+    let s = StandIn::start(Options::new(fixtures())).unwrap();
+    let pre = head_of(
+        &s,
+        "OPTIONS /graph/images?bbox=1,2,3,4 HTTP/1.1\r\nHost: x\r\nOrigin: http://127.0.0.1:9\r\n\
+         Access-Control-Request-Method: GET\r\nAccess-Control-Request-Headers: authorization\r\n\
+         Connection: close\r\n\r\n",
+    );
+    assert!(pre.starts_with("http/1.1 204"), "{pre}");
+    assert!(pre.contains("access-control-allow-origin: *"), "{pre}");
+    assert!(
+        pre.contains("access-control-allow-headers: authorization"),
+        "{pre}"
+    );
+    // A preflight is no request: it neither counts nor eats a queued fault.
+    s.inject(Service::Graph, Fault::RateLimited, 1);
+    let _ = head_of(
+        &s,
+        "OPTIONS /graph/x HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n",
+    );
+    assert!(!s.counts().contains_key(&Service::Graph));
+    let (st, _) = get(&s, "/graph/148137757289079?fields=id", &auth());
+    assert_eq!(st, 429);
+    let ok = head_of(
+        &s,
+        "GET /graph/148137757289079?fields=id HTTP/1.1\r\nHost: x\r\n\
+         Authorization: OAuth MLY|1234567890|abcdef\r\nConnection: close\r\n\r\n",
+    );
+    assert!(
+        ok.starts_with("http/1.1 200") && ok.contains("access-control-allow-origin: *"),
+        "{ok}"
+    );
+}
+
+#[test]
+fn a_revoked_token_gets_the_recorded_token_error() {
+    let s = StandIn::start(Options::new(fixtures())).unwrap();
+    let (st, body) = get(
+        &s,
+        "/graph/148137757289079?fields=id",
+        &[("Authorization", "OAuth MLY|revoked|1234567890")],
+    );
+    assert_eq!(st, 401);
+    assert_eq!(json(&body)["error"]["code"], 190);
+}

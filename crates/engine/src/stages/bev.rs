@@ -32,30 +32,9 @@ use crate::http::{classify_plain, Method, Response, Service, Verdict};
 use crate::state::{parallel_map, PlaceDir};
 use crate::{fsio, Ctx, EngineError};
 
-/// The Overpass QL for a box: everything in it, the member ways of the
-/// multipolygons it touches (complete rings), and the nodes of all ways.
+/// The Overpass QL for a box (see [`mapit_osm::overpass::bbox_query`]).
 pub fn overpass_query(b: &Bbox) -> String {
-    let bb = format!("{:.7},{:.7},{:.7},{:.7}", b.south, b.west, b.north, b.east);
-    format!(
-        "[out:xml][timeout:180];\
-         nwr({bb})->.a;\
-         rel.a[type=multipolygon]->.m;\
-         (.a;way(r.m);)->.b;\
-         (.b;node(w.b););\
-         out body;"
-    )
-}
-
-fn form_encode(s: &str) -> String {
-    let mut out = String::new();
-    for b in s.bytes() {
-        if b.is_ascii_alphanumeric() || b"-_.~".contains(&b) {
-            out.push(b as char);
-        } else {
-            out.push_str(&format!("%{b:02X}"));
-        }
-    }
-    out
+    mapit_osm::overpass::bbox_query(b.south, b.west, b.north, b.east)
 }
 
 /// A tile's box grown by `margin_m` on every side.
@@ -97,7 +76,7 @@ fn load_osm(ctx: &Ctx<'_>, dir: &PlaceDir, tile: Tile) -> Result<mapit_osm::OsmD
     let base = ctx.config.services.overpass.trim_end_matches('/');
     let resp = match ctx.config.bev.overpass_mode {
         OverpassMode::Interpreter => {
-            let body = format!("data={}", form_encode(&overpass_query(&b)));
+            let body = mapit_osm::overpass::form_body(&overpass_query(&b));
             ctx.client.request(
                 Service::Overpass,
                 Method::PostForm(body.as_bytes()),

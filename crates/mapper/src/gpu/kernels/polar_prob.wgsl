@@ -29,7 +29,9 @@ fn main(
     let b1 = taps[4u * r + 2u];
     let w1 = bitcast<f32>(taps[4u * r + 3u]);
     let base = i * P.h;
-    var m = -3.4028235e38;
+    // The lowest finite f32, spelled as bits: Tint (Chrome) rejects the
+    // decimal literal as out of range, naga rounds it.
+    var m = bitcast<f32>(0xff7fffffu);
     for (var y = 0u; y < P.h; y++) {
         let at = (y * P.w + x) * P.s;
         var acc = 0.0;

@@ -20,7 +20,9 @@ fn main(
     let row = wg.y * nwg.x + wg.x;
     if (row >= P.rows) { return; }
     let base = P.off + row * P.len;
-    var m = -3.4028235e38;
+    // The lowest finite f32, spelled as bits: Tint (Chrome) rejects the
+    // decimal literal as out of range, naga rounds it.
+    var m = bitcast<f32>(0xff7fffffu);
     for (var i = li; i < P.len; i += 256u) { m = max(m, x[base + i]); }
     red[li] = m;
     workgroupBarrier();

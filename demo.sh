@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# The demo: builds the browser app and serves it on the bundled sample data.
+#
+#   ./demo.sh [--port 8080] [--weights mapper.safetensors]
+#
+# On a fresh machine it first installs what the build needs (the wasm32
+# target, trunk 0.21.14, wasm-bindgen-cli 0.2.130; ~15 min once on 2 cores),
+# then builds dist/ and serves it at http://127.0.0.1:PORT/ with Python's
+# static file server. Nothing else is contacted: without a Mapillary token
+# the page runs on static/sample/ (Helsinki OSM, Lund photos). With
+# --weights, Mapper's weights (`mapit weights convert` output) are copied to
+# dist/weights/mapper.safetensors, the page's default weights URL.
+set -euo pipefail
+cd "$(dirname "$0")"
+export PATH="$HOME/.cargo/bin:$PATH"
+port=8080
+weights=""
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --port) port="$2"; shift 2 ;;
+    --weights) weights="$2"; shift 2 ;;
+    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+    *) echo "unknown argument $1 (see --help)" >&2; exit 2 ;;
+  esac
+done
+
+if ! rustup target list --installed | grep -qx wasm32-unknown-unknown; then
+  rustup target add wasm32-unknown-unknown
+fi
+if ! trunk --version 2>/dev/null | grep -qx "trunk 0.21.14"; then
+  env -u CARGO_TARGET_DIR cargo install trunk@0.21.14 --locked
+fi
+if ! wasm-bindgen --version 2>/dev/null | grep -qx "wasm-bindgen 0.2.130"; then
+  env -u CARGO_TARGET_DIR cargo install wasm-bindgen-cli --version 0.2.130
+fi
+env -u CARGO_TARGET_DIR trunk --config trunk.toml build --release
+if [ -n "$weights" ]; then
+  mkdir -p dist/weights
+  cp "$weights" dist/weights/mapper.safetensors
+fi
+echo "mapit demo: open http://127.0.0.1:$port/ (Ctrl-C stops it)"
+exec python3 -m http.server --bind 127.0.0.1 --directory dist "$port"

@@ -1,0 +1,466 @@
+// End-to-end test of the browser app in headless Chromium (Debian's, driven
+// by playwright-core; nothing is downloaded).
+//
+//   node tests/web/e2e.mjs --dist dist --mapit target/debug/mapit \
+//     --fixtures ../shared/fixtures --weights crates/mapper/tests/golden/weights.safetensors \
+//     [--out DIR] [--chromium /usr/bin/chromium]
+//
+// The built app (`dist/`) is served by a small static server here; the
+// services it talks to — Mapillary's Graph API, tiles and image CDN,
+// Overpass, Nominatim — are answered by `mapit fixtures serve` on another
+// origin (so CORS is exercised as in production). The test model's weights
+// stand in for Mapper's at the page's default weights URL.
+//
+// What is checked (each a numbered step in the output):
+//  1. offline default: with every host but 127.0.0.1 unresolvable, the
+//     bundled sample renders a mask that is identical, byte for byte, to
+//     `mapit bev` for the same pose and style (both styles, two poses); a
+//     sample photo gets a prediction through WebGPU; no request left
+//     127.0.0.1 successfully and no page error occurred;
+//  2. online: token → search → pick → the pair appears; the page's mask is
+//     identical to `mapit bev` on the very OSM the page fetched (both
+//     styles); a prediction appears through WebGPU with per-class IoU;
+//     previous/next step along the sequence; the URL holds the image and
+//     reopening it shows the same photo;
+//  3. WebGPU unavailable (Chromium without --enable-unsafe-webgpu): the CPU
+//     fallback predicts the same pair, says so, and agrees with WebGPU
+//     (max |Δp| ≤ 1e-4);
+//  4. errors: a malformed token, a revoked token, a rate limit, no images
+//     nearby, Overpass busy, a place not found, weights missing — each shows
+//     its message and the app still works afterwards;
+//  5. budgets: wasm + JS gzipped (≤ 3 MB) and the page's own render times
+//     (reported; the 50 ms budget is printed, not asserted).
+// Screenshots (laptop and phone layouts) go to --out.
+
+import { spawn, execFileSync } from 'node:child_process';
+import fs from 'node:fs';
+import http from 'node:http';
+import os from 'node:os';
+import path from 'node:path';
+import zlib from 'node:zlib';
+import { chromium } from 'playwright-core';
+
+const BASE_ARGS = [
+  '--headless=new', '--no-sandbox', '--disable-background-networking', '--disable-component-update',
+  '--disable-sync', '--no-first-run', '--enable-unsafe-swiftshader', '--use-angle=swiftshader',
+];
+const WEBGPU = '--enable-unsafe-webgpu';
+const TOKEN = 'MLY|4242424242|e2e0000000000000000000000000000';
+
+function args(argv) {
+  const o = { chromium: '/usr/bin/chromium', out: 'out/web-e2e' };
+  for (let i = 2; i < argv.length; i++) {
+    const k = argv[i].replace(/^--/, '');
+    o[k] = argv[++i];
+  }
+  for (const k of ['dist', 'mapit', 'fixtures', 'weights']) {
+    if (!o[k]) throw new Error(`missing --${k} (see the header of ${argv[1]})`);
+  }
+  return o;
+}
+
+const opts = args(process.argv);
+fs.mkdirSync(opts.out, { recursive: true });
+const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'mapit-web-e2e-'));
+let failures = 0;
+let step = '';
+const log = (...a) => console.log(...a);
+function check(ok, what) {
+  if (ok) log(`  ok   ${what}`);
+  else { failures++; log(`  FAIL ${what}`); }
+  return ok;
+}
+
+// ------------------------------------------------------------- stand-in
+
+function startStandIn() {
+  return new Promise((resolve, reject) => {
+    const p = spawn(opts.mapit, ['fixtures', 'serve', '--dir', opts.fixtures, '--port', '0'],
+      { stdio: ['ignore', 'pipe', 'inherit'] });
+    let buf = '';
+    p.stdout.on('data', (d) => {
+      buf += d;
+      const m = buf.match(/ on (http:\/\/127\.0\.0\.1:\d+)/);
+      if (m) resolve({ proc: p, base: m[1] });
+    });
+    p.on('exit', (c) => reject(new Error(`mapit fixtures serve exited with ${c}`)));
+  });
+}
+
+async function fault(base, service, kind, times = 1) {
+  const r = await fetch(`${base}/_control/fault?service=${service}&kind=${kind}&times=${times}`, { method: 'POST' });
+  if (!r.ok) throw new Error(`fault injection failed: ${r.status}`);
+}
+
+// ---------------------------------------------------------- static server
+
+const TYPES = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.css': 'text/css',
+  '.json': 'application/json', '.pbf': 'application/octet-stream', '.jpg': 'image/jpeg', '.png': 'image/png' };
+
+function startStatic(state) {
+  const root = path.resolve(opts.dist);
+  const server = http.createServer((req, res) => {
+    const url = new URL(req.url, 'http://x');
+    let p = decodeURIComponent(url.pathname);
+    if (p === '/config.json' && state.config) {
+      res.writeHead(200, { 'content-type': 'application/json' });
+      return res.end(JSON.stringify(state.config));
+    }
+    if (p === '/weights/mapper.safetensors' && state.weights) {
+      const b = fs.readFileSync(opts.weights);
+      res.writeHead(200, { 'content-type': 'application/octet-stream', 'content-length': b.length });
+      return res.end(b);
+    }
+    if (p.endsWith('/')) p += 'index.html';
+    const f = path.join(root, path.normalize(p));
+    if (!f.startsWith(root) || !fs.existsSync(f) || fs.statSync(f).isDirectory()) {
+      res.writeHead(404, { 'content-type': 'text/plain' });
+      return res.end('Not Found');
+    }
+    res.writeHead(200, { 'content-type': TYPES[path.extname(f)] || 'application/octet-stream' });
+    fs.createReadStream(f).pipe(res);
+  });
+  return new Promise((resolve) => server.listen(0, '127.0.0.1', () =>
+    resolve({ server, origin: `http://127.0.0.1:${server.address().port}` })));
+}
+
+// -------------------------------------------------------------- browser
+
+async function launch(extra) {
+  const dir = fs.mkdtempSync(path.join(tmp, 'chromium-'));
+  return chromium.launchPersistentContext(dir, {
+    executablePath: opts.chromium, headless: true, args: [...BASE_ARGS, ...extra],
+    viewport: { width: 1280, height: 860 },
+  });
+}
+
+function watch(page) {
+  const w = { errors: [], requests: [] };
+  page.on('pageerror', (e) => w.errors.push(`uncaught: ${e.message}`));
+  page.on('console', (m) => {
+    if (m.type() === 'error' && /Content Security Policy|panicked|RuntimeError/.test(m.text())) w.errors.push(m.text());
+  });
+  page.on('request', (r) => w.requests.push(r.url()));
+  return w;
+}
+
+const state = (page, key) => page.evaluate((k) => window.mapitState && window.mapitState[k], key);
+const bytesOf = async (page, key) => {
+  const a = await page.evaluate((k) => {
+    const v = window.mapitState && window.mapitState[k];
+    return v ? Array.from(v instanceof Float32Array ? new Uint8Array(v.buffer) : v) : null;
+  }, key);
+  return a ? Buffer.from(a) : null;
+};
+async function waitFor(page, fn, arg, what, timeout = 120000) {
+  try {
+    await page.waitForFunction(fn, arg, { timeout, polling: 100 });
+    return true;
+  } catch (e) {
+    const err = await page.evaluate(() => [...document.querySelectorAll('.error')].map((e) => e.textContent).join(' | '));
+    log(`  (waiting for ${what} failed: ${e.message.split('\n')[0]}; page errors: ${err || 'none'})`);
+    return false;
+  }
+}
+const errorText = (page) => page.evaluate(() => [...document.querySelectorAll('.error')].map((e) => e.textContent).join(' | '));
+
+// ------------------------------------------------------------ mapit bev
+
+function npyData(file) {
+  const b = fs.readFileSync(file);
+  const major = b[6];
+  const hlen = major === 1 ? b.readUInt16LE(8) : b.readUInt32LE(8);
+  return b.subarray((major === 1 ? 10 : 12) + hlen);
+}
+
+let cliRuns = 0;
+function cliMask(osmBytesOrPath, poseStr, style) {
+  const dir = path.join(tmp, `bev-${cliRuns++}`);
+  fs.mkdirSync(dir, { recursive: true });
+  let osm = osmBytesOrPath;
+  if (Buffer.isBuffer(osmBytesOrPath)) {
+    const head = osmBytesOrPath.subarray(0, 64).toString();
+    osm = path.join(dir, head.includes('<') ? 'area.osm' : 'area.pbf');
+    fs.writeFileSync(osm, osmBytesOrPath);
+  }
+  const [lat, lon, heading] = poseStr.split(',');
+  fs.writeFileSync(path.join(dir, 'poses.json'), `[{"id":"web","lat":${lat},"lon":${lon},"heading":${heading}}]`);
+  execFileSync(opts.mapit, ['-q', 'bev', '--osm', osm, '--poses', path.join(dir, 'poses.json'),
+    '--out', path.join(dir, 'out'), '--style', style], { stdio: ['ignore', 'ignore', 'inherit'] });
+  return npyData(path.join(dir, 'out', 'semantic_masks', 'web.npy'));
+}
+
+async function maskMatchesCli(page, osm, what) {
+  const mask = await bytesOf(page, 'mask');
+  const pose = await state(page, 'maskPose');
+  const style = await state(page, 'maskStyle');
+  if (!mask) return check(false, `${what}: the page exposes its mask`);
+  const cli = cliMask(osm, pose, style);
+  let diff = 0;
+  for (let i = 0; i < cli.length; i++) if ((cli[i] !== 0) !== (mask[i] !== 0)) diff++;
+  const set = cli.reduce((a, v) => a + (v !== 0), 0);
+  return check(cli.length === mask.length && diff === 0 && set > 0,
+    `${what}: mask identical to \`mapit bev --style ${style}\` at ${pose} (${set} set values, ${diff} differ)`);
+}
+
+async function setStyle(page, style) {
+  const seq = await state(page, 'seq');
+  await page.selectOption('.controls select', style);
+  await waitFor(page, ([s, n]) => window.mapitState.maskStyle === s && window.mapitState.seq > n, [style, seq], `style ${style}`);
+}
+
+async function clickMapCentre(page) {
+  const box = await page.locator('#map canvas.maplibregl-canvas').boundingBox();
+  await page.mouse.click(box.x + box.width / 2, box.y + box.height / 2);
+}
+
+// ---------------------------------------------------------------- steps
+
+async function offline(origin, shared) {
+  log('1. offline default (no token; every host but 127.0.0.1 unresolvable)');
+  shared.config = null; // the shipped config.json: the real services
+  shared.weights = true;
+  const ctx = await launch([WEBGPU, '--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1']);
+  const page = await ctx.newPage();
+  const w = watch(page);
+  await page.goto(`${origin}/`);
+  check(await waitFor(page, () => window.mapitState && window.mapitState.maskSource === 'sample', null, 'the first mask'),
+    'the sample mask appears');
+  const sample = path.resolve(opts.dist, 'sample/helsinki.osm.pbf');
+  await maskMatchesCli(page, sample, 'start pose, mapit');
+  await setStyle(page, 'mia-2024');
+  await maskMatchesCli(page, sample, 'start pose, mia-2024');
+  // A click elsewhere on the sample: the map centre after a hash jump.
+  await page.goto(`${origin}/#map=17/60.171000/24.941500`);
+  await waitFor(page, () => window.mapitState && window.mapitState.maskSource === 'sample', null, 'mask after reload');
+  const before = await state(page, 'maskPose');
+  await clickMapCentre(page);
+  await waitFor(page, (b) => window.mapitState.maskPose !== b, before, 'a mask for the clicked point');
+  const clicked = await state(page, 'maskPose');
+  check(clicked !== before && Math.abs(+clicked.split(',')[0] - 60.171) < 0.001, `a click renders the clicked point (${clicked})`);
+  await maskMatchesCli(page, sample, 'clicked point');
+  // Heading slider: render times.
+  const times = [];
+  for (let h = 0; h < 360; h += 15) {
+    const seq = await state(page, 'seq');
+    await page.locator('#heading').fill(String(h));
+    await waitFor(page, (n) => window.mapitState.seq > n, seq, 'heading render');
+    times.push(await state(page, 'renderMs'));
+  }
+  times.sort((a, b) => a - b);
+  shared.renderMs = times;
+  log(`  info render time per mask over 24 headings: median ${times[12].toFixed(1)} ms, max ${times[23].toFixed(1)} ms (budget 50 ms)`);
+  await page.screenshot({ path: path.join(opts.out, 'offline-mask.png') });
+  // A sample photo and its prediction (weights at the default URL).
+  check(await waitFor(page, () => !!document.querySelector('#weights-ready'), null, 'weights'), 'the default weights load');
+  await page.goto(`${origin}/#image=lund-03`);
+  check(await waitFor(page, () => window.mapitState && window.mapitState.photoId === 'lund-03' && window.mapitState.prob, null, 'sample prediction'),
+    'a sample photo gets a prediction');
+  check((await state(page, 'backend')) === 'webgpu', `…through WebGPU (${await page.locator('#backend').textContent()})`);
+  check((await page.locator('#mask-note').textContent()).includes('No OSM'), 'the sample photo says it has no mask to compare with');
+  await page.locator('#next').click();
+  check(await waitFor(page, () => window.mapitState.photoId === 'lund-04', null, 'next sample photo'), 'Next steps to lund-04');
+  await page.screenshot({ path: path.join(opts.out, 'offline-photo.png') });
+  const outside = w.requests.filter((u) => !u.startsWith(origin) && !u.startsWith('blob:') && !u.startsWith('data:'));
+  log(`  info requests off 127.0.0.1 (all unresolvable): ${[...new Set(outside.map((u) => new URL(u).host))].join(', ') || 'none'}`);
+  check(w.errors.length === 0, `no page errors (${w.errors.slice(0, 3).join(' / ')})`);
+  await ctx.close();
+}
+
+function firstImage() {
+  const dir = path.join(opts.fixtures, 'mapillary/graph');
+  const e = fs.readdirSync(dir).filter((f) => f.endsWith('.json')).sort()
+    .map((f) => JSON.parse(fs.readFileSync(path.join(dir, f)))).find((v) => v.computed_geometry);
+  return { id: e.id, lon: e.computed_geometry.coordinates[0], lat: e.computed_geometry.coordinates[1], seq: e.sequence };
+}
+
+async function useToken(page, token) {
+  await page.locator('.token input[type=password]').fill(token);
+  await page.locator('.token button[type=submit]').click();
+}
+
+async function pickAt(page, img) {
+  await page.evaluate(({ lat, lon }) => { location.hash = `map=19/${lat}/${lon}`; }, img);
+  await page.reload();
+  await page.locator('#map canvas.maplibregl-canvas').waitFor();
+  await page.waitForTimeout(500);
+  const seq = await state(page, 'seq');
+  await clickMapCentre(page);
+  return seq;
+}
+
+async function online(origin, shared, standin) {
+  log('2. online: token, search, pick, pair, prediction, sequence, URL');
+  shared.config = {
+    osm_tiles: '', mapillary_tiles: `${standin}/tiles`, mapillary_graph: `${standin}/graph`,
+    overpass: `${standin}/overpass`, nominatim: `${standin}/nominatim`, weights: 'weights/mapper.safetensors',
+  };
+  shared.weights = true;
+  const ctx = await launch([WEBGPU]);
+  const page = await ctx.newPage();
+  const w = watch(page);
+  await page.goto(`${origin}/`);
+  await waitFor(page, () => window.mapitState && window.mapitState.maskSource === 'sample', null, 'start');
+  await useToken(page, TOKEN);
+  check(await page.locator('.forget').isVisible(), 'the token is accepted and "Forget token" shows');
+  check((await page.evaluate(() => localStorage.getItem('mapit.mapillary-token'))) === TOKEN, 'the token is kept in localStorage');
+  await page.locator('.search input').fill('Grand Junction');
+  await page.locator('.search button').click();
+  check(await waitFor(page, () => window.mapitState.place, null, 'search'), `search flies to ${await state(page, 'place')}`);
+  const img = firstImage();
+  await pickAt(page, img);
+  check(await waitFor(page, () => window.mapitState.photoId && window.mapitState.maskSource === 'overpass', null, 'the pair'),
+    `the pair appears (image ${await state(page, 'photoId')})`);
+  const osm = await bytesOf(page, 'osm');
+  await setStyle(page, 'mapit');
+  await maskMatchesCli(page, osm, 'Mapillary pair, mapit');
+  check(await waitFor(page, () => window.mapitState.prob && window.mapitState.iou, null, 'prediction'), 'a prediction appears, with IoU');
+  check((await state(page, 'backend')) === 'webgpu', `…through WebGPU (${await page.locator('#backend').textContent()})`);
+  const iou = await state(page, 'iou');
+  check(iou.length === 6 && iou.every((v) => v >= 0 && v <= 1), `per-class IoU shown: ${iou.map((v) => v.toFixed(3)).join(' ')}`);
+  shared.gpuProb = await bytesOf(page, 'prob');
+  shared.pairId = await state(page, 'photoId');
+  await page.screenshot({ path: path.join(opts.out, 'online-pair-laptop.png') });
+  await setStyle(page, 'mia-2024');
+  await maskMatchesCli(page, osm, 'Mapillary pair, mia-2024');
+  const hash = await page.evaluate(() => location.hash);
+  check(hash.includes(`image=${shared.pairId}`), `the URL holds the image (${hash})`);
+  // Sequence stepping.
+  const first = shared.pairId;
+  const next = page.locator('#next');
+  const prev = page.locator('#prev');
+  const canNext = !(await next.isDisabled());
+  await (canNext ? next : prev).click();
+  check(await waitFor(page, (f) => window.mapitState.photoId !== f && window.mapitState.maskSource === 'overpass', first, 'step'),
+    `${canNext ? 'Next' : 'Previous'} steps along the sequence to ${await state(page, 'photoId')}`);
+  // Reopening the shared URL shows the first photo again.
+  const page2 = await ctx.newPage();
+  await page2.setViewportSize({ width: 390, height: 844 });
+  await page2.goto(`${origin}/${hash}`);
+  check(await waitFor(page2, (f) => window.mapitState && window.mapitState.photoId === f, first, 'shared URL'), 'a shared URL reopens the same photo');
+  await page2.screenshot({ path: path.join(opts.out, 'online-pair-phone.png'), fullPage: true });
+  await page.locator('.forget').click();
+  check((await page.evaluate(() => localStorage.getItem('mapit.mapillary-token'))) === null, '"Forget token" removes it');
+  check(w.errors.length === 0, `no page errors (${w.errors.slice(0, 3).join(' / ')})`);
+  await ctx.close();
+}
+
+async function cpuFallback(origin, shared) {
+  log('3. WebGPU unavailable: the CPU fallback');
+  const ctx = await launch([]);
+  const page = await ctx.newPage();
+  await page.goto(`${origin}/`);
+  await waitFor(page, () => window.mapitState && window.mapitState.maskSource === 'sample', null, 'start');
+  await useToken(page, TOKEN);
+  await page.goto(`${origin}/#image=${shared.pairId}`);
+  await page.reload();
+  check(await waitFor(page, (id) => window.mapitState && window.mapitState.photoId === id && window.mapitState.prob, shared.pairId, 'CPU prediction', 300000),
+    'a prediction appears without WebGPU');
+  check((await state(page, 'backend')) === 'cpu', `…on the CPU, and the page says so: "${await page.locator('#backend').textContent()}"`);
+  const cpu = new Float32Array((await bytesOf(page, 'prob')).buffer.slice(0));
+  const gpu = new Float32Array(shared.gpuProb.buffer.slice(shared.gpuProb.byteOffset, shared.gpuProb.byteOffset + shared.gpuProb.length));
+  let max = 0;
+  for (let i = 0; i < cpu.length; i++) max = Math.max(max, Math.abs(cpu[i] - gpu[i]));
+  check(cpu.length === 60000 && gpu.length === 60000 && max <= 1e-4, `CPU and WebGPU agree: max |Δp| = ${max.toExponential(2)} over ${cpu.length} values`);
+  await page.screenshot({ path: path.join(opts.out, 'cpu-fallback.png') });
+  await ctx.close();
+}
+
+async function errors(origin, shared, standin) {
+  log('4. errors a visitor can cause or meet');
+  const ctx = await launch([WEBGPU]);
+  const page = await ctx.newPage();
+  const w = watch(page);
+  await page.goto(`${origin}/`);
+  await waitFor(page, () => window.mapitState && window.mapitState.maskSource === 'sample', null, 'start');
+  const img = firstImage();
+  const expectError = async (sel, re, what) => {
+    const ok = await waitFor(page, ([s, r]) => {
+      const e = document.querySelector(s);
+      return e && new RegExp(r).test(e.textContent);
+    }, [sel, re.source], what, 60000);
+    const text = ok ? await page.locator(sel).textContent() : await errorText(page);
+    check(ok, `${what}: "${text}"`);
+  };
+  // A malformed token never leaves the page.
+  await useToken(page, 'not-a-token');
+  await expectError('.token .error', /not a Mapillary client token/, 'malformed token');
+  // A revoked token: Mapillary's own error.
+  await useToken(page, 'MLY|revoked|000000000000000000');
+  await pickAt(page, img);
+  await expectError('#pick-error', /rejected the token/, 'revoked token');
+  await page.locator('.forget').click();
+  await useToken(page, TOKEN);
+  // Rate limit, then the same click works.
+  await fault(standin, 'graph', '429');
+  await pickAt(page, img);
+  await expectError('#pick-error', /rate limit/, 'rate limit (HTTP 429 with the recorded body)');
+  const seq = await pickAt(page, img);
+  check(await waitFor(page, (n) => window.mapitState.seq > n && window.mapitState.maskSource === 'overpass', seq, 'retry'),
+    'after the rate limit, the next click gets the pair');
+  // Overpass busy.
+  await fault(standin, 'overpass', '429');
+  await pickAt(page, img);
+  await expectError('#pick-error', /Overpass API is busy/, 'Overpass busy (HTTP 429)');
+  await page.screenshot({ path: path.join(opts.out, 'error-overpass.png') });
+  // No images nearby: far from the recorded sequence.
+  await pickAt(page, { lat: img.lat + 0.05, lon: img.lon + 0.05 });
+  await expectError('#pick-error', /No Mapillary photos within/, 'no images nearby');
+  // A place that does not exist.
+  await page.locator('.search input').fill('Atlantis');
+  await page.locator('.search button').click();
+  await expectError('#pick-error', /found no place/, 'place not found');
+  // Weights missing.
+  shared.config = { ...shared.config, weights: 'weights/missing.safetensors' };
+  await page.reload();
+  await expectError('#weights-error', /No Mapper weights at/, 'weights missing');
+  // …and the app still renders masks and pairs.
+  const s2 = await pickAt(page, img);
+  check(await waitFor(page, (n) => window.mapitState.seq > n && window.mapitState.maskSource === 'overpass', s2, 'usable'),
+    'with no weights the pair still appears');
+  check(w.errors.length === 0, `no page errors (${w.errors.slice(0, 3).join(' / ')})`);
+  await ctx.close();
+}
+
+function budgets(shared) {
+  log('5. budgets');
+  const dist = path.resolve(opts.dist);
+  const files = fs.readdirSync(dist).filter((f) => /\.(wasm|js)$/.test(f)).map((f) => path.join(dist, f));
+  const snippets = path.join(dist, 'snippets');
+  if (fs.existsSync(snippets)) {
+    for (const d of fs.readdirSync(snippets)) for (const f of fs.readdirSync(path.join(snippets, d))) files.push(path.join(snippets, d, f));
+  }
+  files.push(path.join(dist, 'maplibre-gl/maplibre-gl.js'));
+  let gz = 0;
+  for (const f of files) {
+    const n = zlib.gzipSync(fs.readFileSync(f), { level: 9 }).length;
+    log(`  info ${path.relative(dist, f)}: ${fs.statSync(f).size} B, ${n} B gzipped`);
+    gz += n;
+  }
+  check(gz <= 3 * 1024 * 1024, `wasm + JS gzipped, MapLibre included: ${gz} B (budget 3 MiB)`);
+  if (shared.renderMs) {
+    const t = shared.renderMs;
+    log(`  info render time: median ${t[Math.floor(t.length / 2)].toFixed(1)} ms, max ${t[t.length - 1].toFixed(1)} ms (budget 50 ms; measured, not asserted)`);
+  }
+}
+
+const shared = { config: null, weights: true };
+const { server, origin } = await startStatic(shared);
+const { proc, base } = await startStandIn();
+try {
+  for (const [name, f] of [['offline', () => offline(origin, shared)], ['online', () => online(origin, shared, base)],
+    ['cpu', () => cpuFallback(origin, shared)], ['errors', () => errors(origin, shared, base)], ['budgets', () => budgets(shared)]]) {
+    step = name;
+    try {
+      await f();
+    } catch (e) {
+      failures++;
+      log(`  FAIL ${name} stopped: ${e.stack || e}`);
+    }
+  }
+} finally {
+  proc.kill();
+  server.close();
+}
+log(failures ? `${failures} check(s) failed; screenshots in ${opts.out}` : `all checks passed; screenshots in ${opts.out}`);
+process.exit(failures ? 1 : 0);

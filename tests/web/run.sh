@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# The browser app's tests (tests/run.sh calls this after the workspace's):
+# its unit tests natively, the trunk build of dist/, the size budget, and
+# the end-to-end test in headless Chromium against `mapit fixtures serve`.
+#
+# Installs what a fresh machine lacks: trunk 0.21.14 (~11 min cold on 2
+# cores) and wasm-bindgen-cli 0.2.130 (~3 min; it must equal web/Cargo.toml's
+# pin), both from crates.io into ~/.cargo/bin; playwright-core from npm.
+# Needs the `mapit` binary of the workspace build (target/debug/mapit).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+export PATH="$HOME/.cargo/bin:$PATH"
+
+if ! trunk --version 2>/dev/null | grep -qx "trunk 0.21.14"; then
+  env -u CARGO_TARGET_DIR cargo install trunk@0.21.14 --locked
+fi
+# Without --locked: its lock file pins crates the registry mirror lacks.
+if ! wasm-bindgen --version 2>/dev/null | grep -qx "wasm-bindgen 0.2.130"; then
+  env -u CARGO_TARGET_DIR cargo install wasm-bindgen-cli --version 0.2.130
+fi
+npm ci --prefix tests/web --no-audit --no-fund --loglevel=error
+
+root_target="${CARGO_TARGET_DIR:-$PWD/target}"
+# The app is its own cargo workspace; its build products live apart from
+# the root workspace's (next to them when CI keeps those outside the clone).
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:+$CARGO_TARGET_DIR-web}"
+[ -n "$CARGO_TARGET_DIR" ] || export CARGO_TARGET_DIR="$PWD/web/target"
+
+(cd web && cargo test --locked)
+trunk --config trunk.toml build --release
+
+node tests/web/e2e.mjs \
+  --dist dist \
+  --mapit "$root_target/debug/mapit" \
+  --fixtures ../shared/fixtures \
+  --weights crates/mapper/tests/golden/weights.safetensors \
+  --out "${MAPIT_ARTIFACTS:-out}/web-e2e"

@@ -1,0 +1,113 @@
+// The web map: a thin layer over MapLibre GL JS (vendored, loaded by a
+// plain <script> before the app) that the Rust side drives through
+// wasm-bindgen. It owns nothing but the map; every decision (what a click
+// means, which token, which URLs) is made in Rust.
+
+const EMPTY = { type: 'FeatureCollection', features: [] };
+
+export class WebMap {
+  // Returns a map, or throws when the browser cannot make one (no WebGL);
+  // the caller then falls back to its SVG overview.
+  constructor(container, osmTiles, lat, lon, zoom, onClick, onMove) {
+    if (typeof maplibregl === 'undefined') throw new Error('MapLibre GL JS did not load');
+    this.token = null;
+    this.mlyBase = null;
+    const sources = {
+      camera: { type: 'geojson', data: EMPTY },
+      sample: { type: 'geojson', data: EMPTY },
+      photos: { type: 'geojson', data: EMPTY },
+    };
+    const layers = [{ id: 'ground', type: 'background', paint: { 'background-color': '#f4f2ee' } }];
+    if (osmTiles) {
+      sources.osm = {
+        type: 'raster', tiles: [osmTiles], tileSize: 256, maxzoom: 19,
+        attribution: '© <a href="https://www.openstreetmap.org/copyright">OpenStreetMap</a> contributors',
+      };
+      layers.push({ id: 'osm', type: 'raster', source: 'osm' });
+    }
+    layers.push(
+      { id: 'sample-lines', type: 'line', source: 'sample',
+        paint: { 'line-color': ['get', 'color'], 'line-width': ['get', 'width'] } },
+      { id: 'photos', type: 'circle', source: 'photos',
+        paint: { 'circle-radius': 5, 'circle-color': '#05cb63', 'circle-stroke-color': '#fff', 'circle-stroke-width': 1 } },
+      { id: 'frustum', type: 'fill', source: 'camera', filter: ['==', ['geometry-type'], 'Polygon'],
+        paint: { 'fill-color': '#dc143c', 'fill-opacity': 0.25 } },
+      { id: 'camera', type: 'circle', source: 'camera', filter: ['==', ['geometry-type'], 'Point'],
+        paint: { 'circle-radius': 6, 'circle-color': '#dc143c', 'circle-stroke-color': '#fff', 'circle-stroke-width': 2 } },
+    );
+    this.map = new maplibregl.Map({
+      container,
+      style: { version: 8, sources, layers },
+      center: [lon, lat],
+      zoom,
+      attributionControl: { compact: false },
+      transformRequest: (url) => this.transform(url),
+    });
+    this.map.addControl(new maplibregl.NavigationControl({ showCompass: false }));
+    this.map.on('click', (e) => onClick(e.lngLat.lat, e.lngLat.lng));
+    this.map.on('moveend', () => {
+      const c = this.map.getCenter();
+      onMove(c.lat, c.lng, this.map.getZoom());
+    });
+    // Tile failures (offline, a wrong tile URL) are the map's own business:
+    // the map stays usable, and the page reports them once.
+    this.failed = false;
+    this.onError = null;
+    this.map.on('error', (e) => {
+      if (this.onError && !this.failed) {
+        this.failed = true;
+        this.onError(String((e && e.error && e.error.message) || e));
+      }
+    });
+  }
+
+  // The Mapillary token goes only into the Authorization header of requests
+  // to the Mapillary tile server, never into a URL.
+  transform(url) {
+    if (this.token && this.mlyBase && url.startsWith(this.mlyBase)) {
+      return { url, headers: { Authorization: 'OAuth ' + this.token } };
+    }
+    return { url };
+  }
+
+  setErrorHandler(f) { this.onError = f; }
+
+  // Shows (token and base URL given) or hides the Mapillary coverage layer.
+  setCoverage(base, token) {
+    const m = this.map;
+    const apply = () => {
+      for (const id of ['mly-sequences', 'mly-images']) if (m.getLayer(id)) m.removeLayer(id);
+      if (m.getSource('mly')) m.removeSource('mly');
+      this.token = token || null;
+      this.mlyBase = base || null;
+      if (!this.token || !this.mlyBase) return;
+      m.addSource('mly', {
+        type: 'vector', tiles: [base + '/maps/vtp/mly1_public/2/{z}/{x}/{y}'], minzoom: 6, maxzoom: 14,
+        attribution: '© <a href="https://www.mapillary.com">Mapillary</a> contributors',
+      });
+      m.addLayer({ id: 'mly-sequences', type: 'line', source: 'mly', 'source-layer': 'sequence',
+        paint: { 'line-color': '#05cb63', 'line-width': 2, 'line-opacity': 0.7 } }, 'frustum');
+      m.addLayer({ id: 'mly-images', type: 'circle', source: 'mly', 'source-layer': 'image', minzoom: 14,
+        paint: { 'circle-radius': 3, 'circle-color': '#05cb63', 'circle-stroke-color': '#fff', 'circle-stroke-width': 0.5 } }, 'frustum');
+    };
+    if (m.isStyleLoaded()) apply(); else m.once('load', apply);
+  }
+
+  setData(source, geojson) {
+    const m = this.map;
+    const apply = () => m.getSource(source).setData(JSON.parse(geojson));
+    if (m.isStyleLoaded()) apply(); else m.once('load', apply);
+  }
+
+  // Brings a point into view, keeping the zoom unless it is too far out.
+  show(lat, lon) {
+    const m = this.map;
+    if (!m.getBounds().contains([lon, lat])) m.jumpTo({ center: [lon, lat], zoom: Math.max(m.getZoom(), 16) });
+  }
+
+  flyTo(lat, lon, zoom) { this.map.jumpTo({ center: [lon, lat], zoom }); }
+
+  fitBounds(s, w, n, e) { this.map.fitBounds([[w, s], [e, n]], { padding: 20, animate: false }); }
+
+  resize() { this.map.resize(); }
+}

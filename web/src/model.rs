@@ -1,0 +1,184 @@
+//! Mapper in the page: weights fetched once (with progress) and kept in the
+//! Cache API for the next visit, or read from a local file; the forward
+//! pass on WebGPU when the browser offers an adapter, else on the CPU
+//! backend compiled to WebAssembly. Both backends are `mapit-mapper`'s, the
+//! same code the CLI runs.
+
+use mapit_mapper::wgpu::GpuBackend;
+use mapit_mapper::{
+    preprocess, CpuBackend, Gravity, Prediction, PreprocessOptions, Preprocessed, Weights,
+};
+use wasm_bindgen::{JsCast, JsValue};
+use wasm_bindgen_futures::JsFuture;
+
+use crate::net::{self, js_text};
+use crate::photo::Photo;
+
+/// The Cache API bucket; bump the suffix when the cached form changes.
+const CACHE: &str = "mapit-weights-v1";
+
+/// A loaded model on its backend.
+pub enum Model {
+    Gpu(Box<GpuBackend>),
+    Cpu(Box<CpuBackend>),
+}
+
+/// What the page says about the backend in use.
+pub struct Loaded {
+    pub model: Model,
+    /// e.g. "WebGPU (SwiftShader Device)" or "CPU (WebAssembly): WebGPU …".
+    pub note: String,
+}
+
+async fn cache() -> Option<web_sys::Cache> {
+    let caches = web_sys::window()?.caches().ok()?;
+    let c = JsFuture::from(caches.open(CACHE)).await.ok()?;
+    c.dyn_into().ok()
+}
+
+async fn cached(url: &str) -> Option<Vec<u8>> {
+    let c = cache().await?;
+    let hit = JsFuture::from(c.match_with_str(url)).await.ok()?;
+    let resp: web_sys::Response = hit.dyn_into().ok()?;
+    let buf = JsFuture::from(resp.array_buffer().ok()?).await.ok()?;
+    Some(js_sys::Uint8Array::new(&buf).to_vec())
+}
+
+async fn store(url: &str, bytes: &[u8]) {
+    let Some(c) = cache().await else { return };
+    let arr = js_sys::Uint8Array::from(bytes);
+    let Ok(resp) = web_sys::Response::new_with_opt_buffer_source(Some(&arr)) else {
+        return;
+    };
+    // A full cache (quota) only costs the next visit a download.
+    let _ = JsFuture::from(c.put_with_str(url, &resp)).await;
+}
+
+/// Forgets every cached weights file.
+pub async fn clear_cache() {
+    if let Some(caches) = web_sys::window().and_then(|w| w.caches().ok()) {
+        let _ = JsFuture::from(caches.delete(CACHE)).await;
+    }
+}
+
+/// The weights at `url`: from the cache, else downloaded with `progress`
+/// and then cached. Returns the bytes and whether they came from the cache.
+pub async fn fetch_weights(
+    url: &str,
+    progress: impl Fn(u64, Option<u64>),
+) -> Result<(Vec<u8>, bool), String> {
+    if let Some(b) = cached(url).await {
+        return Ok((b, true));
+    }
+    let a = net::get_with_progress(url, 30 * 60_000, progress)
+        .await
+        .map_err(|e| net::network_error(&format!("The weights server ({url})"), e))?;
+    match a.status {
+        200..=299 => {}
+        404 => {
+            return Err(format!(
+                "No Mapper weights at {url} (HTTP 404). Convert MIA's checkpoint with \
+                 `mapit weights convert`, serve it there, set another URL, or load a local file."
+            ))
+        }
+        s => {
+            return Err(format!(
+                "Downloading the weights from {url} failed (HTTP {s})."
+            ))
+        }
+    }
+    store(url, &a.body).await;
+    Ok((a.body, false))
+}
+
+/// Parses weights (safetensors or a Lightning checkpoint).
+pub fn parse(bytes: &[u8], source: &str) -> Result<Weights, String> {
+    Weights::from_bytes(bytes).map_err(|e| format!("The weights from {source} are not usable: {e}"))
+}
+
+fn has_webgpu() -> bool {
+    web_sys::window()
+        .map(|w| {
+            let nav: JsValue = w.navigator().into();
+            js_sys::Reflect::get(&nav, &"gpu".into())
+                .map(|g| !g.is_undefined() && !g.is_null())
+                .unwrap_or(false)
+        })
+        .unwrap_or(false)
+}
+
+/// Starts the model on WebGPU when possible (unless `force_cpu`), else on
+/// the CPU.
+pub async fn start(weights: &Weights, force_cpu: bool) -> Loaded {
+    let why_cpu = if force_cpu {
+        "WebGPU was turned off for this page".to_string()
+    } else if !has_webgpu() {
+        "this browser offers no WebGPU".to_string()
+    } else {
+        match GpuBackend::from_default_adapter(weights).await {
+            Ok(gpu) => {
+                let info = gpu.adapter_info();
+                let name = if info.name.is_empty() {
+                    "browser adapter".to_string()
+                } else {
+                    info.name.clone()
+                };
+                return Loaded {
+                    model: Model::Gpu(Box::new(gpu)),
+                    note: format!("Running on the GPU through WebGPU ({name})."),
+                };
+            }
+            // The backend's own message is written for native use (it
+            // suggests installing a Vulkan driver); say what it means here.
+            Err(e) => match e.to_string() {
+                m if m.starts_with("no GPU adapter") => {
+                    "the browser's WebGPU offers no GPU adapter".to_string()
+                }
+                m => format!("WebGPU could not start ({m})"),
+            },
+        }
+    };
+    Loaded {
+        model: Model::Cpu(Box::new(CpuBackend::new(weights))),
+        note: format!(
+            "Running on the CPU in WebAssembly, single-threaded and much slower: {why_cpu}."
+        ),
+    }
+}
+
+/// Mapper's input for a photo (gravity alignment, resize, padding).
+pub fn input(photo: &Photo) -> Result<Preprocessed, String> {
+    preprocess(
+        &photo.image.data,
+        photo.image.width as usize,
+        photo.image.height as usize,
+        &photo.camera(),
+        Some(Gravity {
+            roll: photo.roll,
+            pitch: photo.pitch,
+        }),
+        &PreprocessOptions::default(),
+    )
+    .map_err(|e| format!("The photo cannot be prepared for Mapper: {e}"))
+}
+
+/// One forward pass.
+pub async fn predict(model: &Model, input: &Preprocessed) -> Result<Prediction, String> {
+    match model {
+        Model::Gpu(m) => m
+            .predict(input)
+            .await
+            .map_err(|e| format!("Mapper failed on the GPU: {e}")),
+        Model::Cpu(m) => m
+            .predict(input)
+            .map_err(|e| format!("Mapper failed on the CPU: {e}")),
+    }
+}
+
+/// Reads a file the visitor picked.
+pub async fn read_file(file: &web_sys::File) -> Result<Vec<u8>, String> {
+    let buf = JsFuture::from(file.array_buffer())
+        .await
+        .map_err(|e| format!("{} could not be read: {}", file.name(), js_text(e)))?;
+    Ok(js_sys::Uint8Array::new(&buf).to_vec())
+}

@@ -1,0 +1,155 @@
+//! The page's only transport: `fetch`, with headers, a body, a timeout and
+//! download progress. Answers come back as status + bytes so that the
+//! sans-I/O crates (`mapit-mapillary`, `mapit-osm`) classify them exactly
+//! as the CLI does; only failures to get any answer are errors here.
+
+use wasm_bindgen::{JsCast, JsValue};
+use wasm_bindgen_futures::JsFuture;
+
+/// A JS exception as text; its `message` when it has one.
+pub fn js_text(v: JsValue) -> String {
+    v.dyn_ref::<js_sys::Error>()
+        .map(|e| String::from(e.message()))
+        .or_else(|| v.as_string())
+        .unwrap_or_else(|| format!("{v:?}"))
+}
+
+/// One HTTP exchange's answer.
+pub struct Answer {
+    pub status: u16,
+    pub body: Vec<u8>,
+}
+
+impl Answer {
+    pub fn ok(&self) -> bool {
+        (200..300).contains(&self.status)
+    }
+}
+
+/// A request to send.
+pub struct Call<'a> {
+    pub url: &'a str,
+    pub method: &'a str,
+    pub headers: &'a [(String, String)],
+    pub body: Option<&'a str>,
+    pub content_type: Option<&'a str>,
+    /// Give up after this long (a hung server must not hang the page).
+    pub timeout_ms: u32,
+}
+
+impl<'a> Call<'a> {
+    pub fn get(url: &'a str) -> Self {
+        Call {
+            url,
+            method: "GET",
+            headers: &[],
+            body: None,
+            content_type: None,
+            timeout_ms: 60_000,
+        }
+    }
+}
+
+/// What went wrong before any answer arrived. `what` names the service
+/// for the message; URLs carrying no secret may be shown.
+pub fn network_error(what: &str, e: JsValue) -> String {
+    let text = js_text(e);
+    if text.contains("timed out") || text.contains("TimeoutError") || text.contains("aborted") {
+        format!("{what} did not answer in time.")
+    } else {
+        format!("{what} could not be reached ({text}). Check the network connection.")
+    }
+}
+
+fn response_of(v: JsValue) -> Result<web_sys::Response, JsValue> {
+    v.dyn_into::<web_sys::Response>()
+        .map_err(|_| JsValue::from_str("no response object"))
+}
+
+async fn start(call: &Call<'_>) -> Result<web_sys::Response, JsValue> {
+    let window = web_sys::window().ok_or_else(|| JsValue::from_str("no window"))?;
+    let init = web_sys::RequestInit::new();
+    init.set_method(call.method);
+    let headers = web_sys::Headers::new()?;
+    for (k, v) in call.headers {
+        headers.set(k, v)?;
+    }
+    if let Some(ct) = call.content_type {
+        headers.set("Content-Type", ct)?;
+    }
+    init.set_headers(&headers);
+    if let Some(b) = call.body {
+        init.set_body(&JsValue::from_str(b));
+    }
+    init.set_signal(Some(&web_sys::AbortSignal::timeout_with_u32(
+        call.timeout_ms,
+    )));
+    let resp = JsFuture::from(window.fetch_with_str_and_init(call.url, &init)).await?;
+    response_of(resp)
+}
+
+/// Sends `call`; `Err` only when no complete answer arrived (network down,
+/// CORS refused, timeout, a body cut short).
+pub async fn send(call: &Call<'_>) -> Result<Answer, JsValue> {
+    let resp = start(call).await?;
+    let status = resp.status();
+    let buf = JsFuture::from(resp.array_buffer()?).await?;
+    Ok(Answer {
+        status,
+        body: js_sys::Uint8Array::new(&buf).to_vec(),
+    })
+}
+
+/// Like [`send`] for a GET, reporting `(received, total)` bytes as the body
+/// streams in (`total` from `Content-Length`, when the server sends one).
+pub async fn get_with_progress(
+    url: &str,
+    timeout_ms: u32,
+    progress: impl Fn(u64, Option<u64>),
+) -> Result<Answer, JsValue> {
+    let mut call = Call::get(url);
+    call.timeout_ms = timeout_ms;
+    let resp = start(&call).await?;
+    let status = resp.status();
+    let total = resp
+        .headers()
+        .get("content-length")
+        .ok()
+        .flatten()
+        .and_then(|v| v.parse::<u64>().ok());
+    let Some(stream) = resp.body() else {
+        return Ok(Answer {
+            status,
+            body: Vec::new(),
+        });
+    };
+    let reader: web_sys::ReadableStreamDefaultReader = stream.get_reader().unchecked_into();
+    let mut body = Vec::with_capacity(total.unwrap_or(0).min(1 << 30) as usize);
+    loop {
+        let chunk = JsFuture::from(reader.read()).await?;
+        let done = js_sys::Reflect::get(&chunk, &"done".into())?
+            .as_bool()
+            .unwrap_or(true);
+        if done {
+            break;
+        }
+        let value = js_sys::Reflect::get(&chunk, &"value".into())?;
+        let bytes: js_sys::Uint8Array = value.unchecked_into();
+        let at = body.len();
+        body.resize(at + bytes.length() as usize, 0);
+        bytes.copy_to(&mut body[at..]);
+        progress(body.len() as u64, total);
+    }
+    Ok(Answer { status, body })
+}
+
+/// A short, printable excerpt of a plain-text error body.
+pub fn excerpt(body: &[u8]) -> String {
+    let t = String::from_utf8_lossy(body);
+    let t: String = t.split_whitespace().collect::<Vec<_>>().join(" ");
+    if t.chars().count() > 160 {
+        format!("{}…", t.chars().take(160).collect::<String>())
+    } else {
+        t
+    }
+}
