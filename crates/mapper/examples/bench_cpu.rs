@@ -51,7 +51,7 @@ fn main() {
             env!("CARGO_MANIFEST_DIR"),
             "/../../tests/mapper_reference/reference.py"
         );
-        let status = std::process::Command::new("python3")
+        let out = std::process::Command::new("python3")
             .args([
                 script,
                 "bench",
@@ -60,9 +60,30 @@ fn main() {
                 "--runs",
                 &runs.to_string(),
             ])
-            .status();
-        if let Err(e) = status {
-            eprintln!("could not run the torch reference: {e}");
+            .output();
+        match out {
+            Ok(o) if o.status.success() => {
+                let text = String::from_utf8_lossy(&o.stdout);
+                print!("{text}");
+                // The reference prints "... min X s, mean Y s ..." like us.
+                let field = |key: &str| -> Option<f64> {
+                    let line = text.lines().rev().find(|l| l.contains(key))?;
+                    let rest = &line[line.find(key)? + key.len()..];
+                    rest.split_whitespace().next()?.parse().ok()
+                };
+                if let (Some(tmin), Some(tmean)) = (field("min "), field("mean ")) {
+                    println!(
+                        "ratio mapit / torch: {:.2} (min), {:.2} (mean); below 1 is faster than PyTorch",
+                        min / tmin,
+                        mean / tmean
+                    );
+                }
+            }
+            Ok(o) => eprintln!(
+                "the torch reference failed: {}",
+                String::from_utf8_lossy(&o.stderr)
+            ),
+            Err(e) => eprintln!("could not run the torch reference: {e}"),
         }
     }
 }

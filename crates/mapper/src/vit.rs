@@ -7,10 +7,14 @@
 //! input size.
 
 use crate::config::VitConfig;
-use crate::ops::activation::{gelu_inplace, softmax_inplace};
-use crate::ops::matmul::{gemm, gemm_seq, Bias, MatRef, PackedB};
+use crate::ops::activation::exp_nonpositive_lanes;
+use crate::ops::matmul::{
+    gemm_ex, gemm_packed_seq, pack_a_rows, Bias, Epilogue, MatRef, PackedB, MR,
+};
 use crate::ops::norm::layer_norm;
+use crate::ops::par;
 use crate::ops::resize::{resize_aa, Filter};
+use crate::ops::simd::{dispatch, with_scratch, Slot};
 use crate::weights::Weights;
 
 pub(crate) const LN_EPS: f32 = 1e-6;
@@ -35,7 +39,15 @@ impl Linear {
     /// `x·Wᵀ + b` for `x` of `m` rows.
     fn apply(&self, x: &[f32], m: usize) -> Vec<f32> {
         let mut out = vec![0.0f32; m * self.w.n()];
-        gemm(
+        self.apply_into(x, m, Epilogue::None, &mut out);
+        out
+    }
+
+    /// `epilogue(x·Wᵀ + b)` into `out` (`m × out_features`), which callers
+    /// reuse from block to block: fresh buffers of this size would be
+    /// page-faulted in again every time.
+    fn apply_into(&self, x: &[f32], m: usize, epilogue: Epilogue, out: &mut [f32]) {
+        gemm_ex(
             MatRef {
                 data: x,
                 m,
@@ -43,10 +55,10 @@ impl Linear {
             },
             &self.w,
             Bias::Col(&self.b),
-            &mut out,
+            epilogue,
+            &mut out[..m * self.w.n()],
             self.w.n(),
         );
-        out
     }
 }
 
@@ -204,19 +216,22 @@ impl Vit {
             }
         }
         let mut normed = vec![0.0f32; n * e];
+        let mut scratch = AttentionScratch::default();
+        let mut attn = vec![0.0f32; n * e];
+        let hidden_dim = self.blocks.first().map_or(0, |b| b.fc1.w.n());
+        let mut hidden = vec![0.0f32; n * hidden_dim];
         for blk in &self.blocks {
             layer_norm(&x, e, &blk.norm1.0, &blk.norm1.1, LN_EPS, &mut normed);
-            let attn = self.attention(blk, &normed, n);
-            for ((xv, &av), &g) in x.iter_mut().zip(&attn).zip(blk.ls1.iter().cycle()) {
-                *xv += g * av;
-            }
+            self.attention(blk, &normed, n, &mut scratch);
+            blk.proj
+                .apply_into(&scratch.merged, n, Epilogue::None, &mut attn);
+            add_scaled_rows(&mut x, &attn, &blk.ls1);
             layer_norm(&x, e, &blk.norm2.0, &blk.norm2.1, LN_EPS, &mut normed);
-            let mut hidden = blk.fc1.apply(&normed, n);
-            gelu_inplace(&mut hidden);
-            let mlp = blk.fc2.apply(&hidden, n);
-            for ((xv, &mv), &g) in x.iter_mut().zip(&mlp).zip(blk.ls2.iter().cycle()) {
-                *xv += g * mv;
-            }
+            // GELU fused into the product: applied to each tile while it is
+            // still in cache rather than in another pass over 4·e·n values.
+            blk.fc1.apply_into(&normed, n, Epilogue::Gelu, &mut hidden);
+            blk.fc2.apply_into(&hidden, n, Epilogue::None, &mut attn);
+            add_scaled_rows(&mut x, &attn, &blk.ls2);
         }
         let patch_tokens = &x[(1 + r) * e..];
         let mut out = vec![0.0f32; np * e];
@@ -231,53 +246,157 @@ impl Vit {
         out
     }
 
-    fn attention(&self, blk: &Block, x: &[f32], n: usize) -> Vec<f32> {
+    /// Multi-head self-attention of the normalised tokens `x` (`n × e`),
+    /// heads merged into `scratch.merged` (`n × e`, before the projection).
+    fn attention(&self, blk: &Block, x: &[f32], n: usize, scratch: &mut AttentionScratch) {
         let e = self.cfg.embed_dim;
         let heads = self.cfg.num_heads;
         let d = e / heads;
-        let mut qkv = blk.qkv.apply(x, n);
+        scratch.qkv.resize(n * 3 * e, 0.0);
+        blk.qkv.apply_into(x, n, Epilogue::None, &mut scratch.qkv);
+        let qkv = &mut scratch.qkv[..];
         let scale = (d as f32).powf(-0.5);
         // Scaling q before the product, as DINOv2 does.
-        for row in qkv.chunks_exact_mut(3 * e) {
-            row[..e].iter_mut().for_each(|v| *v *= scale);
-        }
-        let mut merged = vec![0.0f32; n * e];
+        par::for_each_chunk(qkv, 64 * 3 * e, |_, rows| {
+            for row in rows.chunks_exact_mut(3 * e) {
+                row[..e].iter_mut().for_each(|v| *v *= scale);
+            }
+        });
+        let qkv = &scratch.qkv[..];
+        // K of every head packed as the left operand of Sᵀ = K·Qᵀ and V as
+        // the right operand of P·V, the heads in parallel.
+        let mut packed: Vec<Option<(Vec<f32>, PackedB)>> = vec![None; heads];
+        par::for_each_chunk(&mut packed, 1, |hd, slot| {
+            let k = pack_a_rows(
+                MatRef {
+                    data: &qkv[e + hd * d..],
+                    m: n,
+                    stride: 3 * e,
+                },
+                d,
+            );
+            let v = PackedB::from_fn(n, d, |kk, j| qkv[kk * 3 * e + 2 * e + hd * d + j]);
+            slot[0] = Some((k, v));
+        });
         // Blocks of query rows, so each block's scores (rows × n) stay in
         // cache from the product through the softmax to the product with V,
-        // instead of an n × n matrix going through memory three times.
-        const ROWS: usize = 64;
-        for hd in 0..heads {
-            let kt = PackedB::from_fn(d, n, |kk, j| qkv[j * 3 * e + e + hd * d + kk]);
-            let v = PackedB::from_fn(n, d, |kk, j| qkv[kk * 3 * e + 2 * e + hd * d + j]);
-            crate::ops::par::for_each_chunk(&mut merged, ROWS * e, |blk_i, out| {
-                let r0 = blk_i * ROWS;
-                let rows = out.len() / e;
-                let mut scores = vec![0.0f32; rows * n];
-                gemm_seq(
-                    MatRef {
-                        data: &qkv[r0 * 3 * e + hd * d..],
-                        m: rows,
-                        stride: 3 * e,
-                    },
-                    &kt,
-                    Bias::None,
-                    &mut scores,
-                    n,
+        // instead of an n × n matrix going through memory three times. All
+        // (head, block) pairs form one parallel loop, so the threads stay
+        // balanced; each writes its own rows of a head-major output.
+        //
+        // The scores are computed transposed, Sᵀ = K·Qᵀ (n × rows): the
+        // softmax over keys then runs down the columns, vectorised across
+        // the block's queries, and writes the probabilities directly in the
+        // packed layout of P·V's left operand, so nothing is transposed or
+        // repacked.
+        const ROWS: usize = ATTENTION_ROWS;
+        let blocks = n.div_ceil(ROWS);
+        let stride = blocks * ROWS * d;
+        scratch.per_head.resize(heads * stride, 0.0);
+        par::for_each_chunk(&mut scratch.per_head, ROWS * d, |task, out| {
+            let (hd, b) = (task / blocks, task % blocks);
+            let r0 = b * ROWS;
+            let rows = ROWS.min(n - r0);
+            let (kpack, v) = packed[hd].as_ref().expect("packed above");
+            let qt = PackedB::from_fn(d, rows, |kk, j| qkv[(r0 + j) * 3 * e + hd * d + kk]);
+            let ppack_len = rows.div_ceil(MR) * MR * n;
+            with_scratch(Slot::Scores, rows * n + ppack_len, |buf| {
+                let (st, ppack) = buf.split_at_mut(rows * n);
+                gemm_packed_seq(kpack, n, &qt, Bias::None, st, rows);
+                let mut inv = [0.0f32; ROWS];
+                dispatch(
+                    #[inline(always)]
+                    || softmax_columns(st, rows, ppack, &mut inv[..rows]),
                 );
-                scores.chunks_exact_mut(n).for_each(softmax_inplace);
-                gemm_seq(
-                    MatRef {
-                        data: &scores,
-                        m: rows,
-                        stride: n,
-                    },
-                    &v,
-                    Bias::None,
-                    &mut out[hd * d..],
-                    e,
-                );
+                gemm_packed_seq(ppack, rows, v, Bias::None, out, d);
+                // The softmax's normalisation, applied to the d products
+                // instead of the n probabilities of each row.
+                for (o, &i) in out.chunks_exact_mut(d).zip(&inv[..rows]) {
+                    o.iter_mut().for_each(|v| *v *= i);
+                }
             });
+        });
+        scratch.merged.resize(n * e, 0.0);
+        let per_head = &scratch.per_head;
+        par::for_each_chunk(&mut scratch.merged, 64 * e, |c, rows| {
+            for (i, row) in rows.chunks_exact_mut(e).enumerate() {
+                let t = c * 64 + i;
+                for hd in 0..heads {
+                    let at = hd * stride + t * d;
+                    row[hd * d..(hd + 1) * d].copy_from_slice(&per_head[at..at + d]);
+                }
+            }
+        });
+    }
+}
+
+/// Query rows per attention block: exactly 3 column panels of Qᵀ and 8 row
+/// panels of P, and a 1301-key block's scores and probabilities (2 × 500
+/// KB) still fit L2 next to K and V.
+const ATTENTION_ROWS: usize = 96;
+
+/// Softmax over the keys of a transposed score block `st` (`n × rows`,
+/// one column per query), unnormalised: `e^(s − max)` is written into
+/// `ppack` in the packed-`A` layout of [`gemm_packed_seq`] (`rows × n`,
+/// padding rows zeroed) and `1/Σ` of each query into `inv`.
+#[inline(always)]
+fn softmax_columns(st: &[f32], rows: usize, ppack: &mut [f32], inv: &mut [f32]) {
+    const MAXQ: usize = ATTENTION_ROWS;
+    assert!(rows <= MAXQ);
+    let n = st.len() / rows;
+    // Column maxima, then e^(s − max) and the sums, both row by row of Sᵀ
+    // so every inner loop runs over contiguous queries. (`if >` rather than
+    // `f32::max`, whose NaN rule LLVM does not vectorise; NaN scores are
+    // skipped either way.)
+    let mut max = [f32::NEG_INFINITY; MAXQ];
+    for row in st.chunks_exact(rows) {
+        for (m, &s) in max.iter_mut().zip(row) {
+            *m = if s > *m { s } else { *m };
         }
-        blk.proj.apply(&merged, n)
+    }
+    // f64 sums: 1301 terms in f32 could lose ~1e-5 relative in the worst
+    // case; the extra cost is one vector add per eight queries and key.
+    let mut sum = [0.0f64; MAXQ];
+    // Lanes past `rows` stay −inf, so e^x = 0: the packed layout's padding
+    // rows.
+    let mut ex = [f32::NEG_INFINITY; MAXQ];
+    for (kk, row) in st.chunks_exact(rows).enumerate() {
+        for ((x, &s), &m) in ex.iter_mut().zip(row).zip(&max) {
+            *x = s - m;
+        }
+        ex[rows..].fill(f32::NEG_INFINITY);
+        exp_nonpositive_lanes(&mut ex);
+        for (acc, &x) in sum.iter_mut().zip(&ex[..rows]) {
+            *acc += f64::from(x);
+        }
+        for (p, chunk) in ex[..rows.div_ceil(MR) * MR].chunks_exact(MR).enumerate() {
+            ppack[p * MR * n + kk * MR..p * MR * n + (kk + 1) * MR].copy_from_slice(chunk);
+        }
+    }
+    for (i, (&s, &m)) in inv.iter_mut().zip(sum.iter().zip(max.iter())) {
+        // A query whose scores are all −inf or NaN gets NaN, as in PyTorch.
+        *i = if m.is_finite() {
+            (1.0 / s) as f32
+        } else {
+            f32::NAN
+        };
+    }
+}
+
+/// Buffers of [`Vit::attention`], kept from block to block.
+#[derive(Default)]
+struct AttentionScratch {
+    qkv: Vec<f32>,
+    per_head: Vec<f32>,
+    merged: Vec<f32>,
+}
+
+/// `x[t][c] += gamma[c] · y[t][c]` (LayerScale then the residual add).
+fn add_scaled_rows(x: &mut [f32], y: &[f32], gamma: &[f32]) {
+    let e = gamma.len();
+    for (xr, yr) in x.chunks_exact_mut(e).zip(y.chunks_exact(e)) {
+        for ((xv, &yv), &g) in xr.iter_mut().zip(yr).zip(gamma) {
+            *xv += g * yv;
+        }
     }
 }

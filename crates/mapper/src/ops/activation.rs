@@ -74,13 +74,60 @@ fn erfc_far(t: f64) -> f64 {
     (-t * t).exp() / (std::f64::consts::PI.sqrt() * f)
 }
 
+/// erfc(t) for 2 ≤ t < 6 (branch-free, so GELU's tail vectorises too).
+#[inline(always)]
+fn erfc_mid(t: f64) -> f64 {
+    exp_mid(-t * t) * chebyshev(&ERFCX_MID, (t - 4.0) * 0.5)
+}
+
 /// erfc(t) for t ≥ 2.
 fn erfc_tail(t: f64) -> f64 {
     if t < 6.0 {
-        (-t * t).exp() * chebyshev(&ERFCX_MID, (t - 4.0) * 0.5)
+        erfc_mid(t)
     } else {
         erfc_far(t)
     }
+}
+
+/// `e^x` for −36 ≤ x ≤ 0 (the −t² of [`erfc_mid`]), within a few `f64`
+/// ulp: `x = n·ln2 + r` with |r| ≤ ln2/2 (ln2 split as in fdlibm, so
+/// `n·LN2_HI` is exact), a degree-12 Taylor polynomial for e^r (truncation
+/// < 2e-16) and 2^n built in the exponent bits. Unlike `f64::exp`, a
+/// library call, it vectorises.
+#[inline(always)]
+fn exp_mid(x: f64) -> f64 {
+    // fdlibm's ln2_hi (6.93147180369123816490e-01, low 21 bits zero) and
+    // ln2_lo (1.90821492927058770002e-10).
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+    // 1.5 · 2^52.
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    // 1/k! for k = 12 down to 0.
+    const INV_FACT: [f64; 13] = [
+        1.0 / 479_001_600.0,
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ];
+    let shifted = x * std::f64::consts::LOG2_E + ROUND;
+    let n = shifted - ROUND;
+    let r = (x - n * LN2_HI) - n * LN2_LO;
+    let mut p = INV_FACT[0];
+    for &c in &INV_FACT[1..] {
+        p = p * r + c;
+    }
+    // n as an integer, read from the mantissa (no saturating cast).
+    let ni = shifted.to_bits() as i64 - ROUND.to_bits() as i64;
+    p * f64::from_bits(((ni + 1023) as u64) << 52)
 }
 
 /// The error function.
@@ -113,11 +160,13 @@ pub fn gelu(x: f32) -> f32 {
     // 1 + erf(z) = erfc(−z): the tail form keeps precision for very
     // negative x, where 1 + erf(z) would cancel.
     let phi2 = if z.abs() < 2.0 {
-        1.0 + z * chebyshev(&ERF_SMALL, z * z * 0.5 - 1.0)
+        gelu_phi2_small(z)
+    } else if z.abs() < 6.0 {
+        gelu_phi2_mid(z)
     } else if z > 0.0 {
-        2.0 - erfc_tail(z)
+        2.0 - erfc_far(z)
     } else {
-        erfc_tail(-z)
+        erfc_far(-z)
     };
     let y = (0.5 * x * phi2) as f32;
     // Flush the far negative tail (|y| < 1e-30, x < −11.3) to zero: tiny
@@ -130,29 +179,124 @@ pub fn gelu(x: f32) -> f32 {
     }
 }
 
+/// `1 + erf(z)` for |z| < 2.
+#[inline(always)]
+fn gelu_phi2_small(z: f64) -> f64 {
+    1.0 + z * chebyshev(&ERF_SMALL, z * z * 0.5 - 1.0)
+}
+
+/// `1 + erf(z)` for 2 ≤ |z| < 6, as `2 − erfc(z)` or `erfc(−z)`.
+#[inline(always)]
+fn gelu_phi2_mid(z: f64) -> f64 {
+    let e = erfc_mid(z.abs());
+    if z > 0.0 {
+        2.0 - e
+    } else {
+        e
+    }
+}
+
+/// |z| ≥ 6 or NaN: the lanes [`gelu_lanes`] leaves to [`gelu`].
+#[inline(always)]
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must answer true
+fn beyond_mid(z: f64) -> bool {
+    !(z.abs() < 6.0)
+}
+
 /// Applies [`gelu`] in place.
-///
-/// Most activations fall in |x| < 2√2, where GELU is one polynomial; that
-/// branch-free form runs vectorised over a block, and the few tail values
-/// are then recomputed from the saved inputs.
 pub fn gelu_inplace(xs: &mut [f32]) {
-    const TAIL: f32 = 2.0 * std::f32::consts::SQRT_2;
     super::par::for_each_chunk(xs, 1 << 14, |_, chunk| {
-        let mut saved = [0.0f32; 256];
-        for block in chunk.chunks_mut(256) {
-            saved[..block.len()].copy_from_slice(block);
-            for v in block.iter_mut() {
-                let x = f64::from(*v);
-                let z = (x * std::f64::consts::FRAC_1_SQRT_2).clamp(-2.0, 2.0);
-                *v = (0.5 * x * (1.0 + z * chebyshev(&ERF_SMALL, z * z * 0.5 - 1.0))) as f32;
-            }
-            for (v, &x) in block.iter_mut().zip(&saved) {
-                if x.abs() >= TAIL || x.is_nan() {
-                    *v = gelu(x);
-                }
+        super::simd::dispatch(
+            #[inline(always)]
+            || gelu_block(chunk),
+        )
+    });
+}
+
+/// Values evaluated together by [`gelu_lanes`].
+const GELU_LANES: usize = 64;
+
+/// [`gelu`] of a slice in place, vectorisable: runs of [`GELU_LANES`]
+/// values are evaluated with [`gelu_lanes`]. Also the fused epilogue of the
+/// MLP's first matrix product.
+#[inline(always)]
+pub(crate) fn gelu_block(block: &mut [f32]) {
+    let mut chunks = block.chunks_exact_mut(GELU_LANES);
+    for c in &mut chunks {
+        gelu_lanes(c.try_into().expect("chunks of GELU_LANES"));
+    }
+    let rest = chunks.into_remainder();
+    if !rest.is_empty() {
+        let mut pad = [0.0f32; GELU_LANES];
+        pad[..rest.len()].copy_from_slice(rest);
+        gelu_lanes(&mut pad);
+        rest.copy_from_slice(&pad[..rest.len()]);
+    }
+}
+
+/// [`gelu`] of [`GELU_LANES`] values, bit for bit. 64 values are eight
+/// AVX-512 registers of `f64`: the polynomial's Clenshaw recurrence is a
+/// serial chain of dependent operations per register, so it takes that
+/// many independent chains to keep the vector units busy. Most activations fall in |z| < 2,
+/// where GELU is one polynomial: that form runs on all lanes (in `f64`,
+/// eight lanes per AVX-512 register, so the exact-erf polynomial costs
+/// little). Only when some lane lies beyond it is the erfc form of
+/// 2 ≤ |z| < 6 evaluated, again on all lanes and selected, and only lanes
+/// beyond |z| = 6 (|x| > 8.4, or NaN) take the scalar path. The branches and
+/// formulas are [`gelu`]'s, so results do not depend on the path.
+#[inline(always)]
+fn gelu_lanes(v: &mut [f32; GELU_LANES]) {
+    const L: usize = GELU_LANES;
+    let x: [f64; L] = v.map(f64::from);
+    let z = x.map(|x| x * std::f64::consts::FRAC_1_SQRT_2);
+    let mut y = [0.0f32; L];
+    let (mut mid, mut far) = (false, false);
+    // Clamped so that the unused result of a tail lane stays finite.
+    let zc = z.map(|z| z.clamp(-2.0, 2.0));
+    let sc = zc.map(|z| z * z * 0.5 - 1.0);
+    // [`chebyshev`] with the loops interchanged: each step of the
+    // recurrence updates all lanes, so eight independent vector chains run
+    // side by side instead of one long dependent chain per vector. The
+    // operations per lane are exactly those of `chebyshev`.
+    let (mut b1, mut b2) = ([0.0f64; L], [0.0f64; L]);
+    for &ck in ERF_SMALL[1..].iter().rev() {
+        for i in 0..L {
+            let b0 = ck + 2.0 * sc[i] * b1[i] - b2[i];
+            b2[i] = b1[i];
+            b1[i] = b0;
+        }
+    }
+    for i in 0..L {
+        let cheb = ERF_SMALL[0] + sc[i] * b1[i] - b2[i];
+        y[i] = (0.5 * x[i] * (1.0 + zc[i] * cheb)) as f32;
+        // `|` rather than `||`: no branch inside the vector loop.
+        mid |= z[i].abs() >= 2.0;
+        far |= beyond_mid(z[i]);
+    }
+    if mid {
+        for i in 0..L {
+            let zc = if z[i] > 0.0 {
+                z[i].clamp(2.0, 6.0)
+            } else {
+                z[i].clamp(-6.0, -2.0)
+            };
+            let ym = (0.5 * x[i] * gelu_phi2_mid(zc)) as f32;
+            let a = z[i].abs();
+            y[i] = if (2.0..6.0).contains(&a) { ym } else { y[i] };
+        }
+    }
+    // [`gelu`]'s flush of |y| < 1e-30 (which also turns −0 into +0).
+    for yi in y.iter_mut() {
+        *yi = if yi.abs() < 1e-30 { 0.0 } else { *yi };
+    }
+    if far {
+        for i in 0..L {
+            if beyond_mid(z[i]) {
+                y[i] = gelu(v[i]);
             }
         }
-    });
+    }
+    *v = y;
 }
 
 /// The logistic function.
@@ -172,11 +316,13 @@ pub fn sigmoid(x: f32) -> f32 {
 /// vector FMA ~100× slower (it cost ~40% of the ViT-B run time). Their
 /// contribution to any attention output is below 1e-30.
 #[inline(always)]
-fn exp_nonpositive(x: f32) -> f32 {
+pub(crate) fn exp_nonpositive(x: f32) -> f32 {
     const LN2_HI: f32 = 0.693_359_4;
     const LN2_LO: f32 = -2.121_944_4e-4;
     const ROUND: f32 = 12_582_912.0; // 1.5 · 2^23
-    let xc = x.max(-75.0);
+                                     // `if` rather than `f32::max` (the same result, NaN included): LLVM
+                                     // vectorises a compare-and-select but not `max`'s NaN rule.
+    let xc = if x > -75.0 { x } else { -75.0 };
     let shifted = xc * std::f32::consts::LOG2_E + ROUND;
     let n = shifted - ROUND;
     let r = (xc - n * LN2_HI) - n * LN2_LO;
@@ -195,21 +341,101 @@ fn exp_nonpositive(x: f32) -> f32 {
     f32::from_bits((p * scale).to_bits() & keep)
 }
 
+/// [`exp_nonpositive`] of `L` values in place, computed stage by stage
+/// across the lanes (the same operations per lane): the polynomial is a
+/// chain of dependent steps, and running the lanes' chains side by side
+/// keeps the vector units busy where one vector at a time would wait on
+/// each step's latency.
+#[inline(always)]
+pub(crate) fn exp_nonpositive_lanes<const L: usize>(x: &mut [f32; L]) {
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    const ROUND: f32 = 12_582_912.0; // 1.5 · 2^23
+    const POLY: [f32; 7] = [
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ];
+    let xc = x.map(|x| if x > -75.0 { x } else { -75.0 });
+    let shifted = xc.map(|x| x * std::f32::consts::LOG2_E + ROUND);
+    let mut r = [0.0f32; L];
+    for i in 0..L {
+        let n = shifted[i] - ROUND;
+        r[i] = (xc[i] - n * LN2_HI) - n * LN2_LO;
+    }
+    let mut p = [1.0f32 / 5040.0; L];
+    for &c in &POLY {
+        for i in 0..L {
+            p[i] = c + r[i] * p[i];
+        }
+    }
+    for i in 0..L {
+        let ni = shifted[i].to_bits() as i32 - ROUND.to_bits() as i32;
+        let scale = f32::from_bits(((ni + 127) as u32) << 23);
+        let keep = u32::from(x[i] >= -75.0).wrapping_neg();
+        x[i] = f32::from_bits((p[i] * scale).to_bits() & keep);
+    }
+}
+
 /// Numerically stable softmax of a slice, in place.
 pub fn softmax_inplace(xs: &mut [f32]) {
-    let max = xs.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    if !max.is_finite() {
-        // All −inf (or NaN): fall back to the plain definition.
-        let sum: f32 = xs.iter().map(|v| (v - max).exp()).sum();
-        xs.iter_mut().for_each(|v| *v = (*v - max).exp() / sum);
-        return;
-    }
-    let mut lanes = [0.0f32; 8];
-    let mut chunks = xs.chunks_exact_mut(8);
+    let inv = softmax_unnormalized(xs);
+    super::simd::dispatch(
+        #[inline(always)]
+        || xs.iter_mut().for_each(|v| *v *= inv),
+    );
+}
+
+/// The first half of [`softmax_inplace`]: replaces each `x` by
+/// `e^(x − max)` and returns `1 / Σ`, so that a caller that multiplies the
+/// row by a matrix next (attention) can scale the few products instead of
+/// the whole row.
+pub fn softmax_unnormalized(xs: &mut [f32]) -> f32 {
+    super::simd::dispatch(
+        #[inline(always)]
+        || exp_shifted(xs),
+    )
+}
+
+#[inline(always)]
+fn exp_shifted(xs: &mut [f32]) -> f32 {
+    // Sixteen independent lanes (one AVX-512 register): a single running
+    // maximum or sum is a serial chain that LLVM may not reorder.
+    const L: usize = 16;
+    let mut lane_max = [f32::NEG_INFINITY; L];
+    let mut chunks = xs.chunks_exact(L);
     for c in &mut chunks {
-        // A fixed-size view lets LLVM vectorise the eight lanes.
-        let c: &mut [f32; 8] = c.try_into().expect("chunks of 8");
-        for j in 0..8 {
+        for j in 0..L {
+            // Compare-and-select: vectorises, unlike `f32::max`.
+            lane_max[j] = if c[j] > lane_max[j] {
+                c[j]
+            } else {
+                lane_max[j]
+            };
+        }
+    }
+    let max = chunks
+        .remainder()
+        .iter()
+        .chain(&lane_max)
+        .copied()
+        .fold(f32::NEG_INFINITY, f32::max);
+    if !max.is_finite() {
+        // All −inf (or NaN, or +inf): fall back to the plain definition.
+        let sum: f32 = xs.iter().map(|v| (v - max).exp()).sum();
+        xs.iter_mut().for_each(|v| *v = (*v - max).exp());
+        return 1.0 / sum;
+    }
+    let mut lanes = [0.0f32; L];
+    let mut chunks = xs.chunks_exact_mut(L);
+    for c in &mut chunks {
+        // A fixed-size view lets LLVM vectorise the lanes.
+        let c: &mut [f32; L] = c.try_into().expect("chunks of L");
+        for j in 0..L {
             c[j] = exp_nonpositive(c[j] - max);
             lanes[j] += c[j];
         }
@@ -219,8 +445,7 @@ pub fn softmax_inplace(xs: &mut [f32]) {
         lanes[0] += *v;
     }
     let sum: f64 = lanes.iter().map(|&l| f64::from(l)).sum();
-    let inv = (1.0 / sum) as f32;
-    xs.iter_mut().for_each(|v| *v *= inv);
+    (1.0 / sum) as f32
 }
 
 #[cfg(test)]
@@ -352,6 +577,53 @@ mod tests {
                 g == w || (g.is_nan() && w.is_nan()) || (g - w).abs() <= 1e-7 * w.abs(),
                 "{g} vs {w}"
             );
+        }
+    }
+
+    #[test]
+    fn vector_paths_are_bitwise_the_scalar_functions() {
+        // All of GELU's regions (polynomial, erfc form, far tail, flushed),
+        // their boundaries, a length that is not a multiple of the lanes, and
+        // the portable copy as well as the dispatched one.
+        let mut xs: Vec<f32> = (0..20_011)
+            .map(|i| (i as f32 - 10_000.0) * 0.001_31)
+            .collect();
+        for b in [2.0f32, 6.0] {
+            let x = b * std::f32::consts::SQRT_2;
+            let mut u = x;
+            for _ in 0..4 {
+                xs.extend([u, -u]);
+                u = f32::from_bits(u.to_bits() - 1);
+            }
+        }
+        xs.extend([f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 0.0, -0.0, 1e-35]);
+        let want: Vec<u32> = xs.iter().map(|&x| gelu(x).to_bits()).collect();
+        let mut fast = xs.clone();
+        gelu_inplace(&mut fast);
+        let mut portable = xs.clone();
+        gelu_block(&mut portable);
+        for (i, &w) in want.iter().enumerate() {
+            let nan = f32::from_bits(w).is_nan();
+            for (name, got) in [("dispatched", fast[i]), ("portable", portable[i])] {
+                assert!(
+                    got.to_bits() == w || (nan && got.is_nan()),
+                    "{name} gelu({}) = {got}, scalar {}",
+                    xs[i],
+                    f32::from_bits(w)
+                );
+            }
+        }
+
+        let mut lanes = [0.0f32; 96];
+        let mut x = 0.0f32;
+        while x > -90.0 {
+            for (j, l) in lanes.iter_mut().enumerate() {
+                *l = x - j as f32 * 0.01;
+            }
+            let want = lanes.map(exp_nonpositive);
+            exp_nonpositive_lanes(&mut lanes);
+            assert_eq!(lanes, want, "from {x}");
+            x -= 0.37;
         }
     }
 

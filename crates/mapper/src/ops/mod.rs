@@ -10,3 +10,4 @@ pub mod matmul;
 pub mod norm;
 pub mod par;
 pub mod resize;
+pub mod simd;

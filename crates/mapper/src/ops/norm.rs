@@ -9,19 +9,41 @@ pub fn layer_norm(x: &[f32], d: usize, gamma: &[f32], beta: &[f32], eps: f32, ou
     debug_assert_eq!(x.len(), out.len());
     par::for_each_chunk(out, d * 64, |chunk, o| {
         let x = &x[chunk * d * 64..chunk * d * 64 + o.len()];
-        for (xr, or) in x.chunks_exact(d).zip(o.chunks_exact_mut(d)) {
-            let mean = xr.iter().map(|&v| f64::from(v)).sum::<f64>() / d as f64;
-            let var = xr
-                .iter()
-                .map(|&v| (f64::from(v) - mean).powi(2))
-                .sum::<f64>()
-                / d as f64;
-            let inv = 1.0 / (var + f64::from(eps)).sqrt();
-            for i in 0..d {
-                or[i] = ((f64::from(xr[i]) - mean) * inv) as f32 * gamma[i] + beta[i];
-            }
-        }
+        super::simd::dispatch(
+            #[inline(always)]
+            || {
+                for (xr, or) in x.chunks_exact(d).zip(o.chunks_exact_mut(d)) {
+                    layer_norm_row(xr, gamma, beta, eps, or);
+                }
+            },
+        );
     });
+}
+
+#[inline(always)]
+fn layer_norm_row(xr: &[f32], gamma: &[f32], beta: &[f32], eps: f32, or: &mut [f32]) {
+    let d = xr.len();
+    let mean = lane_sum(xr, |v| v) / d as f64;
+    let var = lane_sum(xr, |v| (v - mean) * (v - mean)) / d as f64;
+    let inv = 1.0 / (var + f64::from(eps)).sqrt();
+    for ((o, &xv), (&g, &b)) in or.iter_mut().zip(xr).zip(gamma.iter().zip(beta)) {
+        *o = ((f64::from(xv) - mean) * inv) as f32 * g + b;
+    }
+}
+
+/// `Σ f(x)` in `f64`, over eight independent lanes so that it vectorises.
+#[inline(always)]
+fn lane_sum(x: &[f32], f: impl Fn(f64) -> f64) -> f64 {
+    const L: usize = 8;
+    let mut lanes = [0.0f64; L];
+    let mut chunks = x.chunks_exact(L);
+    for c in &mut chunks {
+        for j in 0..L {
+            lanes[j] += f(f64::from(c[j]));
+        }
+    }
+    let tail: f64 = chunks.remainder().iter().map(|&v| f(f64::from(v))).sum();
+    lanes.iter().sum::<f64>() + tail
 }
 
 /// `nn.InstanceNorm2d` without affine parameters on a channels-last

@@ -1,0 +1,102 @@
+//! Run-time choice of the instruction set for the hot loops.
+//!
+//! The crate is compiled for each target's baseline (SSE2 on x86-64, plain
+//! wasm32), so the kernels are written once as `#[inline(always)]` generic
+//! code and instantiated again inside `#[target_feature]` wrappers; [`isa`]
+//! says which copy the CPU can run. Every copy performs the same IEEE
+//! operations in the same order (Rust never contracts `a * b + c` into an
+//! FMA on its own), so apart from the matrix kernel, which asks for FMAs
+//! explicitly, results do not depend on the copy chosen.
+
+/// The widest instruction set the hot loops may use on this CPU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Isa {
+    /// The compilation target's baseline.
+    Portable,
+    /// x86-64 with AVX2 and FMA (16 vector registers of 8 floats).
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    /// x86-64 with AVX-512F (32 vector registers of 16 floats).
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+}
+
+/// Detects the instruction set once; later calls read a cached value.
+#[inline]
+pub fn isa() -> Isa {
+    #[cfg(target_arch = "x86_64")]
+    {
+        // `is_x86_feature_detected!` caches CPUID in an atomic, so this is a
+        // few loads per call.
+        let fma = std::arch::is_x86_feature_detected!("fma");
+        if fma && std::arch::is_x86_feature_detected!("avx512f") {
+            return Isa::Avx512;
+        }
+        if fma && std::arch::is_x86_feature_detected!("avx2") {
+            return Isa::Avx2;
+        }
+    }
+    Isa::Portable
+}
+
+/// Runs `body` compiled for the widest instruction set [`isa`] reports.
+///
+/// `body` should be an `#[inline(always)]` function (or a closure calling
+/// one): it is inlined into each `#[target_feature]` copy below and
+/// vectorised for that copy's registers.
+#[inline(always)]
+pub fn dispatch<R>(body: impl FnOnce() -> R) -> R {
+    match isa() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `isa()` checked that the CPU has these features.
+        Isa::Avx512 => unsafe { avx512(body) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above.
+        Isa::Avx2 => unsafe { avx2(body) },
+        Isa::Portable => body(),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn avx512<R>(body: impl FnOnce() -> R) -> R {
+    body()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn avx2<R>(body: impl FnOnce() -> R) -> R {
+    body()
+}
+
+/// A per-thread scratch buffer of `len` floats (contents unspecified),
+/// reused across calls so that large temporaries are not allocated — and
+/// page-faulted in — again for every layer.
+pub fn with_scratch<R>(slot: Slot, len: usize, f: impl FnOnce(&mut [f32]) -> R) -> R {
+    use std::cell::RefCell;
+    thread_local! {
+        static BUFFERS: [RefCell<Vec<f32>>; 2] = const {
+            [RefCell::new(Vec::new()), RefCell::new(Vec::new())]
+        };
+    }
+    BUFFERS.with(|b| match b[slot as usize].try_borrow_mut() {
+        Ok(mut v) => {
+            if v.len() < len {
+                v.resize(len, 0.0);
+            }
+            f(&mut v[..len])
+        }
+        // Re-entered on this thread (not expected): a fresh buffer.
+        Err(_) => f(&mut vec![0.0; len]),
+    })
+}
+
+/// Which scratch buffer [`with_scratch`] hands out; users that may nest
+/// take different slots.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Slot {
+    /// The matrix product's packed `A` block.
+    GemmA = 0,
+    /// Attention scores.
+    Scores = 1,
+}
