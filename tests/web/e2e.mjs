@@ -299,6 +299,10 @@ async function online(origin, shared, standin) {
   const ctx = await launch([WEBGPU]);
   const page = await ctx.newPage();
   const w = watch(page);
+  const tiles = [];
+  page.on('request', (r) => {
+    if (r.url().includes('/mly1_public/')) tiles.push({ url: r.url(), auth: r.headers().authorization || '' });
+  });
   await page.goto(`${origin}/`);
   await waitFor(page, () => window.mapitState && window.mapitState.maskSource === 'sample', null, 'start');
   await useToken(page, TOKEN);
@@ -311,6 +315,9 @@ async function online(origin, shared, standin) {
   await pickAt(page, img);
   check(await waitFor(page, () => window.mapitState.photoId && window.mapitState.maskSource === 'overpass', null, 'the pair'),
     `the pair appears (image ${await state(page, 'photoId')})`);
+  check(tiles.length > 0 && tiles.every((t) => t.auth === `OAuth ${TOKEN}` && !t.url.includes('access_token')),
+    `the coverage layer loads ${tiles.length} mly1_public tiles, the token only in their Authorization header`);
+  check(w.requests.every((u) => !u.includes(TOKEN) && !u.includes(encodeURIComponent(TOKEN))), 'no request URL carries the token');
   const osm = await bytesOf(page, 'osm');
   await setStyle(page, 'mapit');
   await maskMatchesCli(page, osm, 'Mapillary pair, mapit');

@@ -112,7 +112,7 @@ pub fn interpolate_pos_embed(pos: &[f32], cfg: &VitConfig, hp: usize, wp: usize)
     out
 }
 
-/// The image encoder, with weights packed for [`gemm`].
+/// The image encoder, with weights packed for [`gemm`](crate::ops::matmul::gemm).
 #[derive(Debug, Clone)]
 pub struct Vit {
     cfg: VitConfig,
