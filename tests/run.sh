@@ -25,10 +25,11 @@ if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
   fi
 fi
 # Headless Chromium (Debian's) and playwright-core drive the dataset site's
-# browser test; no tool downloads a browser of its own.
-if ! command -v chromium >/dev/null 2>&1; then
+# and the browser app's tests, chromedriver the app's wasm-bindgen tests; no
+# tool downloads a browser of its own.
+if ! command -v chromium >/dev/null 2>&1 || ! command -v chromedriver >/dev/null 2>&1; then
   if [ "$(id -u)" = 0 ]; then
-    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null
   else
     echo "warning: no chromium; the site's browser test will be skipped" >&2
   fi

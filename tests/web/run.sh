@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # The browser app's tests (tests/run.sh calls this after the workspace's):
-# its unit tests natively, the trunk build of dist/, the size budget, and
+# its unit tests natively, its component tests in Chromium, the trunk build
+# of dist/, the size budget, and
 # the end-to-end test in headless Chromium against `mapit fixtures serve`.
 #
-# Installs what a fresh machine lacks: trunk 0.21.14 (~11 min cold on 2
+# Installs what a fresh machine lacks (Chromium and chromedriver come from
+# Debian, installed by tests/run.sh): trunk 0.21.14 (~11 min cold on 2
 # cores) and wasm-bindgen-cli 0.2.130 (~3 min; it must equal web/Cargo.toml's
 # pin), both from crates.io into ~/.cargo/bin; playwright-core from npm.
 # Needs the `mapit` binary of the workspace build (target/debug/mapit).
@@ -27,6 +29,11 @@ export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:+$CARGO_TARGET_DIR-web}"
 [ -n "$CARGO_TARGET_DIR" ] || export CARGO_TARGET_DIR="$PWD/web/target"
 
 (cd web && cargo test --locked)
+# Component tests in the browser (web/tests/browser.rs): wasm-bindgen-test
+# through Debian's chromedriver; web/webdriver.json carries Chromium's flags.
+(cd web && CHROMEDRIVER="$(command -v chromedriver)" \
+  CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner \
+  cargo test --locked --target wasm32-unknown-unknown --test browser)
 trunk --config trunk.toml build --release
 
 node tests/web/e2e.mjs \
