@@ -8,7 +8,8 @@
 # then builds dist/ and serves it at http://127.0.0.1:PORT/ with Python's
 # static file server. Nothing else is contacted: without a Mapillary token
 # the page runs on static/sample/ (Helsinki OSM, Lund photos). With
-# --weights, Mapper's weights (`mapit weights convert` output) are copied to
+# --weights (default: static/weights/mapper.safetensors when present), Mapper's
+# weights (`mapit weights convert` output) are copied to
 # dist/weights/mapper.safetensors, the page's default weights URL.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -19,7 +20,7 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --port) port="$2"; shift 2 ;;
     --weights) weights="$2"; shift 2 ;;
-    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
     *) echo "unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -34,6 +35,9 @@ if ! wasm-bindgen --version 2>/dev/null | grep -qx "wasm-bindgen 0.2.130"; then
   env -u CARGO_TARGET_DIR cargo install wasm-bindgen-cli --version 0.2.130
 fi
 env -u CARGO_TARGET_DIR trunk --config trunk.toml build --release
+if [ -z "$weights" ] && [ -f static/weights/mapper.safetensors ]; then
+  weights=static/weights/mapper.safetensors
+fi
 if [ -n "$weights" ]; then
   mkdir -p dist/weights
   cp "$weights" dist/weights/mapper.safetensors
