@@ -281,12 +281,15 @@ fn render_mask(ui: Ui) {
             h.visibility = None;
         });
         draw::clear(draw::MASK);
-        let why = if with(|h| h.photo.is_some()) {
-            "No OSM is bundled around the sample photos (Lund), so there is no mask to compare \
-             with here. Click the Helsinki sample for masks, or paste a Mapillary token for \
-             real pairs anywhere."
-        } else {
-            "The OSM data is still loading."
+        let origin = with(|h| h.photo.as_ref().map(|p| p.origin.clone()));
+        let why = match origin {
+            Some(Origin::Sample { .. }) => {
+                "No OSM is bundled around the sample photos (Lund), so there is no mask to \
+                 compare with here. Click the Helsinki sample for masks, or paste a Mapillary \
+                 token for real pairs anywhere."
+            }
+            Some(Origin::Mapillary) => "Fetching OSM around the photo …",
+            None => "The OSM data is still loading.",
         };
         ui.mask.set(MaskState::Unavailable(why.into()));
         expose("mask", &JsValue::NULL);
@@ -753,7 +756,6 @@ fn pick_point(ui: Ui, lat: f64, lon: f64) {
     }
     // A free pose on the sample extract.
     ui.begin("");
-    ui.busy.set(String::new());
     with(|h| {
         h.photo = None;
         h.input = None;
