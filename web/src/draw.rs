@@ -31,19 +31,14 @@ fn context(c: &HtmlCanvasElement) -> Result<CanvasRenderingContext2d, String> {
         .map_err(|_| "The canvas context is not 2D.".to_string())
 }
 
-fn put(
-    id: &str,
-    rgba: &[u8],
-    w: u32,
-    h: u32,
-) -> Result<(CanvasRenderingContext2d, HtmlCanvasElement), String> {
+fn put(id: &str, rgba: &[u8], w: u32, h: u32) -> Result<CanvasRenderingContext2d, String> {
     let c = canvas(id).ok_or_else(|| format!("The page has no #{id}."))?;
     c.set_width(w);
     c.set_height(h);
     let ctx = context(&c)?;
     let img = ImageData::new_with_u8_clamped_array_and_sh(Clamped(rgba), w, h).map_err(js_text)?;
     ctx.put_image_data(&img, 0.0, 0.0).map_err(js_text)?;
-    Ok((ctx, c))
+    Ok(ctx)
 }
 
 /// Empties a canvas, so a stale picture never sits next to an error.
@@ -103,7 +98,7 @@ pub fn mask(
             }
         }
     }
-    let (ctx, _) = put(MASK, &rgba, MASK_SIZE as u32, MASK_SIZE as u32)?;
+    let ctx = put(MASK, &rgba, MASK_SIZE as u32, MASK_SIZE as u32)?;
     ctx.set_stroke_style_str("rgba(0,0,0,0.6)");
     ctx.set_line_width(1.0);
     ctx.stroke_rect(
@@ -145,7 +140,7 @@ pub fn prediction(prob: &[f32], valid: &[bool]) -> Result<(), String> {
             }
         }
     }
-    let (ctx, _) = put(PRED, &rgba, GRID as u32, GRID as u32)?;
+    let ctx = put(PRED, &rgba, GRID as u32, GRID as u32)?;
     camera_mark(&ctx, 50.0, 99.0, 0.6);
     Ok(())
 }

@@ -89,8 +89,6 @@ struct Heavy {
     mask: Option<BevMask>,
     visibility: Option<VisibilityMask>,
     prediction: Option<Prediction>,
-    /// The current photo's sequence, in capture order.
-    sequence: Vec<String>,
     map: Option<map::WebMap>,
     /// Bumped by every new pick, so a slow answer for an older pick is
     /// dropped instead of overwriting a newer one.
@@ -656,10 +654,7 @@ fn pick_entity(ui: Ui, generation: u64, e: ImageEntity, token: Token) {
             .and_then(|i| i.checked_sub(1))
             .and_then(|i| ids.get(i).cloned());
         let next = pos.and_then(|i| ids.get(i + 1).cloned());
-        with(|h| {
-            h.sequence = ids;
-            h.area = None;
-        });
+        with(|h| h.area = None);
         let (lat, lon) = (p.lat, p.lon);
         show_photo(ui, p, prev, next, e.thumb_1024_url.clone());
         ui.busy

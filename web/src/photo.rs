@@ -91,8 +91,9 @@ fn prepare(bytes: &[u8], model: &CameraModel, id: &str) -> Result<(Rgb8Image, [f
     Ok((img, cam.params))
 }
 
-/// Checks what the page needs of an entity before its photo is fetched.
-pub fn check_entity(e: &ImageEntity) -> Result<(), String> {
+/// Checks what the page needs of an entity before its photo is fetched;
+/// returns its camera model and `(lon, lat)`.
+pub fn check_entity(e: &ImageEntity) -> Result<(CameraModel, (f64, f64)), String> {
     let model = CameraModel::from_entity(e).map_err(|err| err.to_string())?;
     if model.focal().is_none() {
         return Err(format!(
@@ -103,8 +104,8 @@ pub fn check_entity(e: &ImageEntity) -> Result<(), String> {
     if e.thumb_1024_url.is_none() {
         return Err(format!("Image {} has no thumbnail URL.", e.id));
     }
-    position(e).ok_or_else(|| format!("Image {} has no position.", e.id))?;
-    Ok(())
+    let at = position(e).ok_or_else(|| format!("Image {} has no position.", e.id))?;
+    Ok((model, at))
 }
 
 fn position(e: &ImageEntity) -> Option<(f64, f64)> {
@@ -117,9 +118,7 @@ fn position(e: &ImageEntity) -> Option<(f64, f64)> {
 /// A Mapillary photo: position and heading from SfM when present (as the
 /// data engine does), gravity from `computed_rotation`.
 pub fn from_entity(e: &ImageEntity, jpeg: &[u8]) -> Result<Photo, String> {
-    check_entity(e)?;
-    let model = CameraModel::from_entity(e).map_err(|err| err.to_string())?;
-    let (lon, lat) = position(e).ok_or_else(|| format!("Image {} has no position.", e.id))?;
+    let (model, (lon, lat)) = check_entity(e)?;
     let rpy = match e.computed_rotation.as_deref() {
         Some([a, b, c]) if [a, b, c].iter().all(|v| v.is_finite()) => {
             Some(roll_pitch_yaw(&rodrigues([-a, -b, -c])))
@@ -213,8 +212,10 @@ pub fn distance_m(a: (f64, f64), b: (f64, f64)) -> f64 {
 pub fn nearest(images: &[ImageEntity], lat: f64, lon: f64) -> Option<(&ImageEntity, f64)> {
     images
         .iter()
-        .filter(|e| check_entity(e).is_ok())
-        .filter_map(|e| position(e).map(|(lo, la)| (e, distance_m((lat, lon), (la, lo)))))
+        .filter_map(|e| {
+            let (_, (lo, la)) = check_entity(e).ok()?;
+            Some((e, distance_m((lat, lon), (la, lo))))
+        })
         .min_by(|a, b| a.1.total_cmp(&b.1))
 }
 

@@ -8,7 +8,7 @@ use mapit_mapillary::graph::{
     classify_error, image_request, image_search_request, parse_image, parse_image_ids,
     parse_image_list, sequence_image_ids_request, ApiError, ErrorKind, ImageEntity, ImageSearch,
 };
-use mapit_mapillary::request::{Endpoints, Request, Token};
+use mapit_mapillary::request::{encode_query_value, Endpoints, Request, Token};
 use mapit_mapillary::tiles::Bbox;
 
 use crate::config::Config;
@@ -198,18 +198,6 @@ pub fn parse_places(body: &[u8]) -> Result<Vec<Place>, String> {
         .collect())
 }
 
-fn encode(q: &str) -> String {
-    let mut out = String::new();
-    for b in q.bytes() {
-        if b.is_ascii_alphanumeric() || b"-_.~".contains(&b) {
-            out.push(b as char);
-        } else {
-            out.push_str(&format!("%{b:02X}"));
-        }
-    }
-    out
-}
-
 /// Looks a place up by name.
 pub async fn search_place(cfg: &Config, query: &str) -> Result<Place, String> {
     let q = query.trim();
@@ -219,7 +207,7 @@ pub async fn search_place(cfg: &Config, query: &str) -> Result<Place, String> {
     let url = format!(
         "{}/search?format=jsonv2&limit=1&q={}",
         cfg.nominatim.trim_end_matches('/'),
-        encode(q)
+        encode_query_value(q)
     );
     let a = net::send(&Call::get(&url))
         .await

@@ -220,7 +220,9 @@ pub(crate) fn check_id(what: &'static str, id: &str) -> Result<(), RequestError>
 
 /// Percent-encodes a query value, keeping RFC 3986 unreserved characters and
 /// `,` and `:` (legal in a query, and what the API's own examples show).
-pub(crate) fn encode_query_value(v: &str) -> String {
+/// Public so that other clients (the browser app's Nominatim search) encode
+/// their queries the same way.
+pub fn encode_query_value(v: &str) -> String {
     let mut out = String::with_capacity(v.len());
     for b in v.bytes() {
         if b.is_ascii_alphanumeric() || b"-_.~,:".contains(&b) {
