@@ -10,6 +10,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# Every phase prints the seconds since the start, so a slow run shows where
+# its time went (docs/performance.md keeps the measured figures).
+t0=$SECONDS
+step() { echo "== [$((SECONDS - t0)) s] $*"; }
+step "installing what is missing"
+
 if ! rustup target list --installed | grep -qx wasm32-unknown-unknown; then
   rustup target add wasm32-unknown-unknown
 fi
@@ -41,17 +47,30 @@ if ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
   export MAPIT_REQUIRE_GPU=1
 fi
 
+# Lint gates first: they are quick and fail fast.
+step "cargo fmt --check (workspace and web/)"
+cargo fmt --all --check
+(cd web && cargo fmt --check)
+
 # The sans-I/O crates must build for the browser.
+step "wasm32 builds of the sans-I/O crates"
 cargo build --locked --target wasm32-unknown-unknown \
   -p mapit-core -p mapit-osm -p mapit-bev -p mapit-mapillary -p mapit-table
 cargo build --locked --target wasm32-unknown-unknown -p mapit-mapper --no-default-features
 cargo build --locked --target wasm32-unknown-unknown -p mapit-mapper --no-default-features --features wgpu
 
+step "cargo test (workspace, all targets)"
 cargo test --locked --workspace --all-targets
+step "doctests"
 cargo test --locked --workspace --doc
+step "clippy (workspace)"
+cargo clippy --locked --workspace --all-targets --quiet -- -D warnings
 # Crate docs are part of the product: broken links fail the build.
+step "cargo doc"
 RUSTDOCFLAGS="-D warnings" cargo doc --locked --no-deps --workspace --quiet
 
 # The browser app: its own cargo workspace, built by trunk and tested end to
 # end in headless Chromium against `mapit fixtures serve`.
+step "browser app (tests/web/run.sh)"
 ./tests/web/run.sh
+step "done"

@@ -45,6 +45,9 @@ export class WebMap {
     });
     this.map.addControl(new maplibregl.NavigationControl({ showCompass: false }));
     this.map.on('click', (e) => onClick(e.lngLat.lat, e.lngLat.lng));
+    // A flag on the container once the first frame is drawn at the start
+    // position: tests wait on it rather than on the clock.
+    this.map.once('load', () => { this.map.getContainer().dataset.mapReady = '1'; });
     this.map.on('moveend', () => {
       const c = this.map.getCenter();
       onMove(c.lat, c.lng, this.map.getZoom());

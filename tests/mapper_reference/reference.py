@@ -48,7 +48,7 @@ class ConfigNode(dict):
 
 
 # --------------------------------------------------------------------------
-# DINOv2-style ViT with registers (spec §2.1)
+# DINOv2-style ViT with registers
 
 
 class LayerScale(nn.Module):
@@ -153,7 +153,7 @@ class ImageEncoder(nn.Module):
 
 
 # --------------------------------------------------------------------------
-# ResNet-18-style decoder (spec §2.6)
+# ResNet-18-style decoder
 
 
 class BasicBlock(nn.Module):
@@ -221,7 +221,7 @@ class Decoder(nn.Module):
 
 
 # --------------------------------------------------------------------------
-# The whole network (spec §1C, §2)
+# The whole network
 
 
 def scale_camera(cam, s):
@@ -294,7 +294,7 @@ class Mapper(nn.Module):
 
 
 # --------------------------------------------------------------------------
-# Preprocessing (spec §1A)
+# Preprocessing
 
 
 def rotation(roll, pitch):
@@ -484,7 +484,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__)
     sub = ap.add_subparsers(dest="cmd", required=True)
     g = sub.add_parser("golden", help="write reduced-model weights and golden tensors")
-    g.add_argument("--image", default=os.path.join(root, "..", "shared", "fixtures", "images", "lund", "01.jpg"))
+    g.add_argument("--image", default=os.path.join(root, "tests", "fixtures", "images", "lund", "01.jpg"))
     g.add_argument("--out", default=os.path.join(root, "crates", "mapper", "tests", "golden"))
     g.add_argument("--width", type=int, default=224)
     g.add_argument("--height", type=int, default=168)

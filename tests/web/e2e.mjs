@@ -2,7 +2,7 @@
 // by playwright-core; nothing is downloaded).
 //
 //   node tests/web/e2e.mjs --dist dist --mapit target/debug/mapit \
-//     --fixtures ../shared/fixtures --weights crates/mapper/tests/golden/weights.safetensors \
+//     --fixtures tests/fixtures --weights crates/mapper/tests/golden/weights.safetensors \
 //     [--out DIR] [--chromium /usr/bin/chromium]
 //
 // The built app (`dist/`) is served by a small static server here; the
@@ -128,10 +128,16 @@ function startStatic(state) {
 
 async function launch(extra) {
   const dir = fs.mkdtempSync(path.join(tmp, 'chromium-'));
-  return chromium.launchPersistentContext(dir, {
+  const ctx = await chromium.launchPersistentContext(dir, {
     executablePath: opts.chromium, headless: true, args: [...BASE_ARGS, ...extra],
     viewport: { width: 1280, height: 860 },
   });
+  // On a busy machine loading the app (wasm, MapLibre) can take far longer
+  // than Playwright's 30 s default; every step waits on a condition, so a
+  // generous ceiling costs nothing when things are fast.
+  ctx.setDefaultNavigationTimeout(180000);
+  ctx.setDefaultTimeout(180000);
+  return ctx;
 }
 
 function watch(page) {
@@ -281,9 +287,9 @@ async function useToken(page, token) {
 
 async function pickAt(page, img) {
   await page.evaluate(({ lat, lon }) => { location.hash = `map=19/${lat}/${lon}`; }, img);
-  await page.reload();
+  await page.reload({ waitUntil: 'domcontentloaded' });
   await page.locator('#map canvas.maplibregl-canvas').waitFor();
-  await page.waitForTimeout(500);
+  await waitFor(page, () => document.querySelector('#map')?.dataset.mapReady === '1', null, 'map drawn');
   const seq = await state(page, 'seq');
   await clickMapCentre(page);
   return seq;

@@ -23,12 +23,18 @@ fi
 npm ci --prefix tests/web --no-audit --no-fund --loglevel=error
 
 root_target="${CARGO_TARGET_DIR:-$PWD/target}"
+# The e2e test drives `mapit fixtures serve`, which only builds with the
+# `fixtures` feature (the shipped binary does not link the stand-in).
+cargo build --locked -p mapit-cli --features fixtures
 # The app is its own cargo workspace; its build products live apart from
 # the root workspace's (next to them when CI keeps those outside the clone).
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:+$CARGO_TARGET_DIR-web}"
 [ -n "$CARGO_TARGET_DIR" ] || export CARGO_TARGET_DIR="$PWD/web/target"
 
 (cd web && cargo test --locked)
+# Lint gate for the app, natively and for the browser target it ships on.
+(cd web && cargo clippy --locked --all-targets --quiet -- -D warnings)
+(cd web && cargo clippy --locked --target wasm32-unknown-unknown --all-targets --quiet -- -D warnings)
 # Component tests in the browser (web/tests/browser.rs): wasm-bindgen-test
 # through Debian's chromedriver; web/webdriver.json carries Chromium's flags.
 (cd web && CHROMEDRIVER="$(command -v chromedriver)" \
@@ -39,6 +45,6 @@ trunk --config trunk.toml build --release
 node tests/web/e2e.mjs \
   --dist dist \
   --mapit "$root_target/debug/mapit" \
-  --fixtures ../shared/fixtures \
+  --fixtures tests/fixtures \
   --weights crates/mapper/tests/golden/weights.safetensors \
   --out "${MAPIT_ARTIFACTS:-out}/web-e2e"

@@ -4,11 +4,12 @@
 //! on. The token only ever travels in the `Authorization` header and never
 //! appears in a message.
 
+use mapit_core::url::encode_query_value;
 use mapit_mapillary::graph::{
     classify_error, image_request, image_search_request, parse_image, parse_image_ids,
     parse_image_list, sequence_image_ids_request, ApiError, ErrorKind, ImageEntity, ImageSearch,
 };
-use mapit_mapillary::request::{encode_query_value, Endpoints, Request, Token};
+use mapit_mapillary::request::{Endpoints, Request, Token};
 use mapit_mapillary::tiles::Bbox;
 
 use crate::config::Config;
@@ -62,9 +63,7 @@ async fn graph(req: &Request) -> Result<Answer, String> {
 }
 
 fn box_around(lat: f64, lon: f64, r: f64) -> Result<Bbox, String> {
-    let dlat = r / 111_320.0;
-    let dlon = r / (111_320.0 * lat.to_radians().cos().max(0.01));
-    Bbox::new(lon - dlon, lat - dlat, lon + dlon, lat + dlat).map_err(|e| e.to_string())
+    Bbox::around(lat, lon, r).map_err(|e| e.to_string())
 }
 
 /// The usable image nearest to a click, searching a small box and then a
@@ -159,43 +158,11 @@ pub async fn overpass(cfg: &Config, lat: f64, lon: f64, half_m: f64) -> Result<V
     }
 }
 
-/// A place found by name.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Place {
-    pub name: String,
-    pub lat: f64,
-    pub lon: f64,
-    /// south, north, west, east
-    pub bbox: Option<[f64; 4]>,
-}
+pub use mapit_osm::nominatim::Place;
 
-/// Parses a Nominatim `search?format=jsonv2` answer.
+/// Parses a Nominatim `search?format=jsonv2` answer (the engine's parser).
 pub fn parse_places(body: &[u8]) -> Result<Vec<Place>, String> {
-    let v: serde_json::Value =
-        serde_json::from_slice(body).map_err(|e| format!("Nominatim's answer is not JSON: {e}"))?;
-    let arr = v
-        .as_array()
-        .ok_or("Nominatim's answer is not a list of places.")?;
-    let num = |x: &serde_json::Value| {
-        x.as_str()
-            .and_then(|s| s.parse::<f64>().ok())
-            .or(x.as_f64())
-    };
-    Ok(arr
-        .iter()
-        .filter_map(|p| {
-            let bbox = p["boundingbox"].as_array().and_then(|b| {
-                let v: Vec<f64> = b.iter().filter_map(num).collect();
-                (v.len() == 4).then(|| [v[0], v[1], v[2], v[3]])
-            });
-            Some(Place {
-                name: p["display_name"].as_str().unwrap_or("").to_string(),
-                lat: num(&p["lat"])?,
-                lon: num(&p["lon"])?,
-                bbox,
-            })
-        })
-        .collect())
+    mapit_osm::nominatim::parse_places(body).map_err(|e| format!("{e}."))
 }
 
 /// Looks a place up by name.
@@ -242,9 +209,8 @@ mod tests {
 
     #[test]
     fn the_token_never_reaches_a_message() {
-        let body = std::fs::read(format!(
-            "{}/../../shared/fixtures/mapillary/errors/application_request_limit_reached.json",
-            env!("CARGO_MANIFEST_DIR")
+        let body = std::fs::read(mapit_fixtures::path(
+            "mapillary/errors/application_request_limit_reached.json",
         ))
         .unwrap();
         let m = mapillary_message(&classify_error(429, &body));

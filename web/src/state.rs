@@ -103,7 +103,7 @@ pub fn write(v: &ViewState) {
 
 /// `YYYY-MM-DD` (UTC) of a time in ms since the epoch.
 pub fn date_of(ms: i64) -> String {
-    let (y, m, d) = mapit_mapillary::time::civil_from_days(ms.div_euclid(86_400_000));
+    let (y, m, d) = mapit_core::time::civil_from_days(ms.div_euclid(86_400_000));
     format!("{y:04}-{m:02}-{d:02}")
 }
 

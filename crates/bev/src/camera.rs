@@ -4,7 +4,7 @@
 //! Both styles rotate the world by the heading about the camera so that the
 //! camera looks up the mask. They differ in where the camera lands and in
 //! the scale: `mapit` puts it exactly at the centre of pixel (112, 112) at
-//! 2 px per metre; `mia-2024` reproduces MIA's chain (spec §1.2–§1.8): a UTM
+//! 2 px per metre; `mia-2024` reproduces MIA's chain: a UTM
 //! square of ±129.25 m, turned into a lat/lon box from two corners, drawn on
 //! a Web-Mercator canvas whose pixels are 0.5 *spherical* metres, rotated
 //! about the canvas centre and centre-cropped twice with Python's rounding.

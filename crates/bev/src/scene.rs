@@ -24,6 +24,24 @@ use crate::style::{
 };
 use crate::tags::Overlay;
 
+/// The only tag keys the renderer's code reads itself. They are not class
+/// decisions, which live in the style files alone, but OSM's structure and
+/// measures whose meaning no style changes: a relation's `type`, a
+/// feature's `level` (under- and overground parts), a road's `lanes` and
+/// `width` (how wide to draw it), and the `sidewalk*` keys that the
+/// sidewalk bands and the inference read and write. A test
+/// (`tests/tag_rule.rs`) fails when code mentions any other key.
+pub const STRUCTURAL_TAGS: &[&str] = &[
+    "type",
+    "level",
+    "lanes",
+    "width",
+    "sidewalk",
+    "sidewalk:left",
+    "sidewalk:right",
+    "sidewalk:both",
+];
+
 /// One filled outline of one class, in scene pixels.
 #[derive(Clone, Debug)]
 pub struct Shape {
@@ -485,7 +503,9 @@ impl Builder<'_> {
             };
             let pos = ends[0].pos;
             self.stats.connectors += 1;
-            self.push(BevClass::Road, disc(pos, width / 2.0 + border));
+            // The border disc is in the matcher's border colour: road for
+            // roads, the track's own class for race and running tracks.
+            self.push(class, disc(pos, width / 2.0 + border));
             self.push(class, disc(pos, width / 2.0));
         }
     }

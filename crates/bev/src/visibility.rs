@@ -1,5 +1,5 @@
 //! The visibility ("flood") mask: which pixels the camera can see past
-//! buildings, by MIA's ray casting (spec §5).
+//! buildings, by MIA's ray casting.
 //!
 //! Reproduced as MIA computes it — 100 rays over the half disc in front,
 //! 200 px long, stopping 4 px into the first building pixel, the star polygon

@@ -11,8 +11,11 @@ use clap::{Parser, Subcommand};
 
 mod bev_cmd;
 mod curate_cmd;
+mod dataset_walk;
 mod demo;
 mod eval;
+#[cfg(feature = "fixtures")]
+mod fixtures_cmd;
 mod fsio;
 mod image_io;
 mod poses;
@@ -55,63 +58,17 @@ enum Command {
     /// Convert or inspect model weights.
     #[command(subcommand)]
     Weights(weights_cmd::WeightsCmd),
-    /// Local stand-ins for the web services, answering from fixtures.
+    /// Local stand-ins for the web services, answering from fixtures
+    /// (only in builds with the `fixtures` feature: tests and demos).
+    #[cfg(feature = "fixtures")]
     #[command(subcommand)]
-    Fixtures(FixturesCmd),
+    Fixtures(fixtures_cmd::FixturesCmd),
     /// Print a built-in style file, to read or to copy and edit.
     Style {
         /// `mapit` or `mia-2024`.
         #[arg(default_value = "mapit")]
         name: String,
     },
-}
-
-/// `mapit fixtures …`
-#[derive(Subcommand, Debug)]
-enum FixturesCmd {
-    /// Serve Nominatim, Mapillary (tiles, Graph API, images) and Overpass on
-    /// 127.0.0.1 from a fixtures folder, until killed. Faults can be queued
-    /// with `POST /_control/fault?service=graph&kind=429&times=2`.
-    Serve {
-        /// The fixtures folder (as in ../shared/fixtures).
-        #[arg(long)]
-        dir: std::path::PathBuf,
-        /// Port (0: any free one).
-        #[arg(long, default_value_t = 8765)]
-        port: u16,
-        /// The OSM fixture Overpass answers from, relative to --dir.
-        #[arg(long, default_value = "osm/overpass-xml/neukolln.osm")]
-        osm: String,
-        /// Add N synthetic copies of the recorded sequence, each 50 m further
-        /// east (for scale tests; not real data).
-        #[arg(long, default_value_t = 0)]
-        replicas: usize,
-    },
-}
-
-fn serve_fixtures(cmd: FixturesCmd) -> anyhow::Result<bool> {
-    let FixturesCmd::Serve {
-        dir,
-        port,
-        osm,
-        replicas,
-    } = cmd;
-    let options = mapit_standin::Options {
-        fixtures: dir.clone(),
-        port,
-        osm,
-        replicas,
-    };
-    let s = mapit_standin::StandIn::start(options)
-        .map_err(|e| anyhow::anyhow!("cannot serve fixtures from {}: {e}", dir.display()))?;
-    let u = s.urls();
-    println!("serving {} on {}", dir.display(), s.base_url());
-    println!("  --nominatim-url {}", u.nominatim);
-    println!("  --mapillary-tiles-url {}", u.tiles);
-    println!("  --mapillary-graph-url {}", u.graph);
-    println!("  --overpass-url {}", u.overpass);
-    s.wait();
-    Ok(true)
 }
 
 /// How chatty a command should be.
@@ -148,7 +105,8 @@ fn main() -> ExitCode {
         Command::Stats(args) => stats_cmd::run(args, v),
         Command::Site(args) => site_cmd::run(args, v),
         Command::Weights(cmd) => weights_cmd::run(cmd, v),
-        Command::Fixtures(cmd) => serve_fixtures(cmd),
+        #[cfg(feature = "fixtures")]
+        Command::Fixtures(cmd) => fixtures_cmd::run(cmd),
         Command::Style { name } => print_style(&name),
     };
     match result {

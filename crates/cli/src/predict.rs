@@ -9,6 +9,8 @@ use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use mapit_core::npy::{self, Dtype};
 use mapit_mapper::{preprocess, Camera, CpuBackend, Gravity, PreprocessOptions, Tensor, Weights};
+use mapit_photo::orient::orient_pinhole;
+use mapit_photo::Orientation;
 
 use crate::{fsio, image_io, Verbosity};
 
@@ -27,11 +29,15 @@ pub struct PredictArgs {
     /// Weights: MIA's .ckpt or a .safetensors file.
     #[arg(long)]
     pub weights: PathBuf,
-    /// The photo (JPEG or PNG).
+    /// The photo (JPEG or PNG). A photo whose EXIF Orientation says it is
+    /// shown turned or mirrored (a phone's portrait photo) is turned upright
+    /// before the model sees it.
     #[arg(long)]
     pub image: PathBuf,
     /// PINHOLE intrinsics of the photo as fx,fy,cx,cy (COLMAP convention:
-    /// origin at the top-left corner of the top-left pixel).
+    /// origin at the top-left corner of the top-left pixel), for the pixels
+    /// as stored in the file, the camera's own frame; with an EXIF
+    /// Orientation they are turned upright with the image.
     #[arg(long, value_parser = parse_camera)]
     pub camera: [f64; 4],
     /// Camera roll in degrees (gravity alignment).
@@ -140,11 +146,23 @@ pub fn run(args: PredictArgs, v: Verbosity) -> Result<bool> {
     drop(bytes);
     let model = Model::new(&weights, args.backend)?;
     let t_load = t0.elapsed();
-    let img = image_io::decode(&args.image)?;
-    let [fx, fy, cx, cy] = args.camera;
+    let photo = image_io::decode(&args.image)?;
+    let (_, [fx, fy, cx, cy]) = orient_pinhole(photo.orientation, photo.stored_size, args.camera);
+    let img = photo.image;
+    if photo.orientation != Orientation::NoTransforms && !v.quiet {
+        let (w, h) = photo.stored_size;
+        eprintln!(
+            "{}: EXIF orientation {} applied: stored {w}×{h}, upright {}×{}, camera {fx},{fy},{cx},{cy}",
+            args.image.display(),
+            photo.orientation.to_exif(),
+            img.width,
+            img.height,
+        );
+    }
+    let (width, height) = (img.width as usize, img.height as usize);
     let camera = Camera {
-        width: img.width,
-        height: img.height,
+        width,
+        height,
         fx,
         fy,
         cx,
@@ -158,7 +176,7 @@ pub fn run(args: PredictArgs, v: Verbosity) -> Result<bool> {
         target_size: args.resize,
         ..PreprocessOptions::default()
     };
-    let input = preprocess(&img.data, img.width, img.height, &camera, gravity, &options)
+    let input = preprocess(&img.data, width, height, &camera, gravity, &options)
         .with_context(|| format!("preprocessing {}", args.image.display()))?;
     let t1 = Instant::now();
     let p = model

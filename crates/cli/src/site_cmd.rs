@@ -22,18 +22,26 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use mapit_core::BevClass;
-use mapit_site::dataset::{self, Sample, Splits, UNASSIGNED};
+use mapit_dataset::layout;
+use mapit_dataset::mask::{decode_semantic, decode_visibility};
+use mapit_dataset::tables::parse_metadata;
+use mapit_dataset::{MaskFormat, Splits, TableFile};
+use mapit_site::dataset::{Sample, UNASSIGNED};
 use mapit_site::images;
 use mapit_site::mapdata::{points_js, MapPoint};
-use mapit_site::pages::{
-    self, gallery_path, image_path, order_splits, plot_path, points_path, sample_path, split_color,
-    GalleryItem, GalleryRef, ImageKind, MapPlace, PlaceSummary, SampleNav, Summary,
-};
+use mapit_site::pages::{self, GalleryItem, GalleryRef, MapPlace, SampleNav};
 use mapit_site::paginate::{Pagination, DEFAULT_PER_PAGE};
+use mapit_site::splits::{order_splits, split_color};
+use mapit_site::summary::{PlaceSummary, Summary};
 use mapit_site::svg::{points_plot, PlotPoint};
-use mapit_site::{SiteConfig, TileSource, APP_URL_TEMPLATE};
+use mapit_site::urls::{
+    gallery_path, image_path, plot_path, points_path, sample_path, ImageKind, APP_DIR,
+    APP_URL_IN_SITE,
+};
+use mapit_site::{SiteConfig, TileSource};
 use rayon::prelude::*;
 
+use crate::dataset_walk::{self, ReadSummary};
 use crate::{fsio, stats_cmd, Verbosity};
 
 /// Arguments of `mapit site`.
@@ -63,10 +71,17 @@ pub struct SiteArgs {
     /// Raster tile URL template for the optional map layer.
     #[arg(long, default_value = "https://tile.openstreetmap.org/{z}/{x}/{y}.png")]
     pub tiles_url: String,
-    /// Where "open in the app" links go, relative to the site root unless
-    /// absolute; `{id}` is replaced by the image id.
-    #[arg(long, default_value = APP_URL_TEMPLATE)]
-    pub app_url: String,
+    /// The built browser app (trunk's `dist/` folder) to copy into the
+    /// site's `app/`, so every sample page's "open in the app" link works
+    /// wherever the site is hosted.
+    #[arg(long, value_name = "DIR")]
+    pub app: Option<PathBuf>,
+    /// Where "open in the app" links go instead, relative to the site root
+    /// unless absolute; `{id}` is replaced by the image id (e.g.
+    /// `https://example.org/mapit/#image={id}`). Without it or `--app`,
+    /// sample pages have no app link.
+    #[arg(long, value_name = "URL")]
+    pub app_url: Option<String>,
     /// Make every picture again, even where it is newer than its sources.
     #[arg(long)]
     pub overwrite: bool,
@@ -81,14 +96,16 @@ const MARKER: &str = ".mapit-site";
 
 /// The output directories whose files the site owns; anything in them that
 /// this run did not produce is stale and removed.
-const OWNED_DIRS: [&str; 5] = ["gallery", "samples", "img", "data", "assets"];
+const OWNED_DIRS: [&str; 6] = ["gallery", "samples", "img", "data", "assets", APP_DIR];
 
 /// One sample and where its files are.
 struct Item {
     sample: Sample,
     image: PathBuf,
-    mask: PathBuf,
-    flood: PathBuf,
+    mask: (PathBuf, MaskFormat),
+    flood: Option<(PathBuf, MaskFormat)>,
+    /// How its masks are stored, for the summary.
+    format: String,
 }
 
 /// Runs `mapit site`: `Ok(false)` when some samples were left out (each
@@ -102,6 +119,14 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
     }
     if !args.dataset.is_dir() {
         bail!("{} is not a directory", args.dataset.display());
+    }
+    if let Some(app) = &args.app {
+        if !app.join("index.html").is_file() {
+            bail!(
+                "--app {}: no index.html there; give the folder trunk builds the app into (dist/)",
+                app.display()
+            );
+        }
     }
     prepare_out(&args.out)?;
     let cfg = SiteConfig {
@@ -117,7 +142,10 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
             url: args.tiles_url.clone(),
             attribution: TileSource::osm().attribution,
         }),
-        app_url: args.app_url.clone(),
+        app_url: args
+            .app_url
+            .clone()
+            .or_else(|| args.app.as_ref().map(|_| APP_URL_IN_SITE.to_string())),
         generator: format!("mapit {}", env!("CARGO_PKG_VERSION")),
     };
 
@@ -133,8 +161,11 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
         }
     };
 
-    let mut skipped = 0usize;
-    let mut items = collect(&args.dataset, splits.as_ref(), &mut skipped)?;
+    let mut read = ReadSummary::default();
+    let mut items = collect(&args.dataset, splits.as_ref(), &mut read)?;
+    for d in &read.details {
+        eprintln!("error: {d}; sample left out");
+    }
     if let Some(s) = &splits {
         let unlisted = items
             .iter()
@@ -168,9 +199,12 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
     let mut kept = Vec::with_capacity(items.len());
     for (it, r) in items.drain(..).zip(results) {
         match r {
-            Ok(()) => kept.push(it.sample),
+            Ok(()) => {
+                read.read(it.format);
+                kept.push(it.sample)
+            }
             Err(e) => {
-                skipped += 1;
+                read.skip("unreadable", format!("{e:#}"));
                 eprintln!(
                     "error: {} {}: {e:#}; sample left out",
                     it.sample.place, it.sample.view.id
@@ -178,6 +212,7 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
             }
         }
     }
+    let skipped = read.skipped_count();
     let files = Files::new(&args.out);
     let pages_written = write_pages(
         &cfg,
@@ -187,6 +222,9 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
         skipped,
         &files,
     )?;
+    if let Some(app) = &args.app {
+        copy_app(app, &files)?;
+    }
     for s in &kept {
         for k in ImageKind::ALL {
             if k != ImageKind::Visibility || s.has_visibility {
@@ -205,6 +243,7 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
             removed,
             skipped
         );
+        eprintln!("{read}");
         eprintln!("open {}", args.out.join("index.html").display());
     }
     Ok(skipped == 0)
@@ -219,14 +258,14 @@ fn load_splits(args: &SiteArgs) -> Result<Option<Splits>> {
     if let Some(p) = &args.split {
         return read(p).map(Some);
     }
-    let combined = args.dataset.join("splits.json");
+    let combined = args.dataset.join(layout::SPLIT_FILE);
     if combined.is_file() {
         return read(&combined).map(Some);
     }
     let mut merged: Option<Splits> = None;
     let mut places: Vec<PathBuf> = std::fs::read_dir(&args.dataset)
         .with_context(|| format!("cannot read {}", args.dataset.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path().join("split.json")))
+        .filter_map(|e| e.ok().map(|e| e.path().join(layout::PLACE_SPLIT_FILE)))
         .filter(|p| p.is_file())
         .collect();
     places.sort();
@@ -274,96 +313,57 @@ fn prepare_out(out: &Path) -> Result<()> {
     fsio::create_dir(out)?;
     let marker = out.join(MARKER);
     if !marker.is_file() {
-        fsio::write_atomic(&marker, b"Written by `mapit site`; files under gallery/, samples/, img/, data/ and assets/ are replaced on every run.\n")?;
+        fsio::write_atomic(&marker, b"Written by `mapit site`; files under gallery/, samples/, img/, data/, assets/ and app/ are replaced on every run.\n")?;
     }
     Ok(())
 }
 
 /// Finds every sample of every place: views of `dump.json` with their
-/// photo and mask present. Missing files are reported and counted.
-fn collect(dataset: &Path, splits: Option<&Splits>, skipped: &mut usize) -> Result<Vec<Item>> {
-    let mut dirs: Vec<PathBuf> = std::fs::read_dir(dataset)
-        .with_context(|| format!("cannot read {}", dataset.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.join("dump.json").is_file())
-        .collect();
-    dirs.sort();
+/// photo and mask present. Missing files and unreadable `dump.json`s go to
+/// `read` as skipped.
+fn collect(dataset: &Path, splits: Option<&Splits>, read: &mut ReadSummary) -> Result<Vec<Item>> {
     let mut items = Vec::new();
-    for dir in dirs {
-        let place = dir
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let dump_path = dir.join("dump.json");
-        let views = match fsio::read(&dump_path).and_then(|b| {
-            dataset::parse_dump(&b).with_context(|| format!("{}", dump_path.display()))
-        }) {
-            Ok(v) => v,
+    for place in dataset_walk::places(dataset)? {
+        let found = match dataset_walk::place_samples(&place, read) {
+            Ok(f) => f,
             Err(e) => {
-                eprintln!("error: {e:#}; place {place} left out");
-                *skipped += 1;
+                read.skip("unreadable dump.json", format!("{e:#}; place {}", place.name()));
                 continue;
             }
         };
-        let meta_path = dir.join("image_metadata_filtered_processed.parquet");
+        let name = found.name;
+        let meta_path = place.table(TableFile::ImageMetadataFilteredProcessed);
         let meta = if meta_path.is_file() {
             match fsio::read(&meta_path).and_then(|b| {
-                dataset::parse_metadata(&b).with_context(|| format!("{}", meta_path.display()))
+                parse_metadata(&b).with_context(|| format!("{}", meta_path.display()))
             }) {
                 Ok(m) => m,
                 Err(e) => {
-                    eprintln!("warning: {e:#}; place {place} shown without camera metadata");
+                    eprintln!("warning: {e:#}; place {name} shown without camera metadata");
                     HashMap::new()
                 }
             }
         } else {
             HashMap::new()
         };
-        let mut seen = HashSet::new();
-        for view in views {
-            if !seen.insert(view.id.clone()) {
-                eprintln!(
-                    "warning: {}: image {} appears twice (view {}); the first is kept",
-                    dump_path.display(),
-                    view.id,
-                    view.view
-                );
-                continue;
-            }
-            let image = dir.join("images").join(format!("{}.jpg", view.view));
-            let mask = dir.join("semantic_masks").join(format!("{}.npy", view.id));
-            let flood = dir.join("flood_fill").join(format!("{}.npy", view.id));
-            let missing: Vec<&Path> = [&image, &mask]
-                .into_iter()
-                .filter(|p| !p.is_file())
-                .map(PathBuf::as_path)
-                .collect();
-            if !missing.is_empty() {
-                for m in missing {
-                    eprintln!(
-                        "error: {place} {}: no {}; sample left out",
-                        view.id,
-                        m.display()
-                    );
-                }
-                *skipped += 1;
-                continue;
-            }
+        for f in found.samples {
             let split = splits
-                .and_then(|s| s.stage(&place, &view.id))
+                .and_then(|s| s.stage(&name, &f.view.id))
                 .unwrap_or(UNASSIGNED)
                 .to_string();
+            let format = f.format();
             items.push(Item {
                 sample: Sample {
-                    place: place.clone(),
+                    place: name.clone(),
                     split,
-                    meta: meta.get(&view.id).cloned(),
-                    has_visibility: flood.is_file(),
-                    view,
+                    meta: meta.get(&f.view.id).cloned(),
+                    has_visibility: f.flood.is_some(),
+                    view: f.view,
                 },
-                image,
-                mask,
-                flood,
+                image: f.image,
+                mask: f.mask,
+                flood: f.flood,
+                format,
             });
         }
     }
@@ -386,11 +386,14 @@ fn pictures(it: &Item, out: &Path, overwrite: bool) -> Result<bool> {
     let photo_ok = !overwrite
         && fresh(&path(ImageKind::Thumb), &[&it.image])
         && fresh(&path(ImageKind::Photo), &[&it.image]);
+    let mask_path = it.mask.0.as_path();
+    let flood_path = it.flood.as_ref().map(|f| f.0.as_path());
+    let sources: Vec<&Path> = [Some(mask_path), flood_path].into_iter().flatten().collect();
     let mask_ok = !overwrite
         && [ImageKind::Mask, ImageKind::Preview]
             .iter()
-            .all(|&k| fresh(&path(k), &[&it.mask, &it.flood]))
-        && (!s.has_visibility || fresh(&path(ImageKind::Visibility), &[&it.flood]));
+            .all(|&k| fresh(&path(k), &sources))
+        && flood_path.is_none_or(|f| fresh(&path(ImageKind::Visibility), &[f]));
     if photo_ok && mask_ok {
         return Ok(false);
     }
@@ -406,15 +409,15 @@ fn pictures(it: &Item, out: &Path, overwrite: bool) -> Result<bool> {
     let masks = if mask_ok {
         None
     } else {
-        let mask = dataset::decode_mask(&fsio::read(&it.mask)?)
-            .with_context(|| format!("{}", it.mask.display()))?;
-        let vis = if s.has_visibility {
-            Some(
-                dataset::decode_visibility(&fsio::read(&it.flood)?)
-                    .with_context(|| format!("{}", it.flood.display()))?,
-            )
-        } else {
-            None
+        let (path, format) = &it.mask;
+        let mask = decode_semantic(&fsio::read(path)?, *format)
+            .with_context(|| format!("{}", path.display()))?;
+        let vis = match &it.flood {
+            Some((path, format)) => Some(
+                decode_visibility(&fsio::read(path)?, *format)
+                    .with_context(|| format!("{}", path.display()))?,
+            ),
+            None => None,
         };
         Some((mask, vis))
     };
@@ -491,6 +494,12 @@ impl Files {
             let dir = self.root.join(d);
             if dir.is_dir() {
                 removed += self.sweep(&dir, &expected)?;
+                // Gone entirely when nothing is left (an app no longer
+                // copied), as a fresh run would not make it.
+                if std::fs::read_dir(&dir).is_ok_and(|mut r| r.next().is_none()) {
+                    std::fs::remove_dir(&dir)
+                        .with_context(|| format!("cannot remove {}", dir.display()))?;
+                }
             }
         }
         Ok(removed)
@@ -521,6 +530,32 @@ impl Files {
         }
         Ok(removed)
     }
+}
+
+/// Copies the built app (every file under `dir`) into the site's
+/// [`APP_DIR`], through [`Files::put`]: unchanged files are left alone and
+/// files of an earlier app are swept with the rest. Directories reached
+/// through a symbolic link are not walked (no loops).
+fn copy_app(dir: &Path, files: &Files) -> Result<()> {
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).with_context(|| format!("cannot read {}", d.display()))? {
+            let e = e.with_context(|| format!("cannot read {}", d.display()))?;
+            let p = e.path();
+            if e.file_type().is_ok_and(|t| t.is_dir()) {
+                stack.push(p);
+                continue;
+            }
+            let rel = p
+                .strip_prefix(dir)
+                .ok()
+                .and_then(|r| r.to_str())
+                .with_context(|| format!("{}: the app's file names must be UTF-8", p.display()))?
+                .replace(std::path::MAIN_SEPARATOR, "/");
+            files.put(&format!("{APP_DIR}/{rel}"), &fsio::read(&p)?)?;
+        }
+    }
+    Ok(())
 }
 
 /// Samples grouped by place and split, in display order: by capture time,

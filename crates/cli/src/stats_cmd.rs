@@ -1,20 +1,24 @@
 //! `mapit stats`: the paper's Table 1 row and appendix tables for a dataset
 //! in MIA's layout (`<dataset>/<place>/{dump.json, semantic_masks/,
-//! flood_fill/, images/, image_metadata_filtered_processed.parquet}`).
+//! flood_fill/, images/, image_metadata_filtered_processed.parquet}`; the
+//! names are `mapit-dataset`'s, the walk is [`crate::dataset_walk`]'s).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
-use mapit_core::mask::{MASK_SIZE, NUM_CLASSES};
-use mapit_core::npy::{self, Dtype};
 use mapit_core::{BevClass, BevMask, LatLon, LocalFrame, VisibilityMask};
+use mapit_dataset::dump::python_json_to_json;
+use mapit_dataset::layout::{curate, MaskKind, Place, TableFile};
+use mapit_dataset::mask;
+use mapit_dataset::tables::parse_metadata;
 use mapit_stats::classes::{ClassStats, MapperWeights};
 use mapit_stats::coverage::union_area;
 use mapit_stats::histogram::Histogram;
 use serde::Serialize;
 
+use crate::dataset_walk::{self, ReadSummary, SampleFiles};
 use crate::{fsio, Verbosity};
 
 /// MIA's coverage radius around every image, metres.
@@ -59,6 +63,9 @@ pub struct DatasetStats {
     /// Samples left out of the class counts, with the reason (an unreadable
     /// mask or visibility mask).
     pub skipped: Vec<String>,
+    /// Samples read, by mask format, and views skipped, by reason (no
+    /// photo, no mask, an unreadable mask).
+    pub read: ReadSummary,
 }
 
 /// One place's numbers.
@@ -78,44 +85,27 @@ pub struct PlaceStats {
 fn read_json(p: &Path) -> Result<serde_json::Value> {
     let bytes = fsio::read(p)?;
     // MIA's dump.json may carry Python's bare NaN/Infinity tokens.
-    let bytes = mapit_site::dataset::python_json_to_json(&bytes);
+    let bytes = python_json_to_json(&bytes);
     serde_json::from_slice(&bytes).with_context(|| format!("{} is not valid JSON", p.display()))
 }
 
 fn year_of_ms(ms: i64) -> i64 {
-    // Civil year from days since 1970-01-01 (proleptic Gregorian).
-    let days = ms.div_euclid(86_400_000);
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let month = mp + if mp < 10 { 3 } else { -9 };
-    yoe + era * 400 + (month <= 2) as i64
+    mapit_core::time::civil_from_days(ms.div_euclid(86_400_000)).0
 }
 
-fn load_mask(p: &Path) -> Result<BevMask> {
-    let a = npy::decode(&fsio::read(p)?).with_context(|| format!("{}", p.display()))?;
-    anyhow::ensure!(
-        a.dtype == Dtype::Bool && a.shape == [MASK_SIZE, MASK_SIZE, NUM_CLASSES],
-        "{}: expected bool (224, 224, 9)",
-        p.display()
-    );
-    BevMask::from_bytes(a.data).with_context(|| format!("{}", p.display()))
-}
-
-fn load_flood(p: &Path) -> Result<Option<VisibilityMask>> {
-    if !p.exists() {
-        return Ok(None);
-    }
-    let a = npy::decode(&fsio::read(p)?).with_context(|| format!("{}", p.display()))?;
-    anyhow::ensure!(
-        a.dtype == Dtype::U8 && a.shape == [MASK_SIZE, MASK_SIZE],
-        "{}: expected uint8 (224, 224)",
-        p.display()
-    );
-    Ok(Some(VisibilityMask { data: a.data }))
+/// A sample's semantic and visibility masks, in whichever format each is.
+fn load_masks(s: &SampleFiles) -> Result<(BevMask, Option<VisibilityMask>)> {
+    let (path, format) = &s.mask;
+    let mask = mask::decode_semantic(&fsio::read(path)?, *format)
+        .with_context(|| format!("{}", path.display()))?;
+    let flood = match &s.flood {
+        Some((path, format)) => Some(
+            mask::decode_visibility(&fsio::read(path)?, *format)
+                .with_context(|| format!("{}", path.display()))?,
+        ),
+        None => None,
+    };
+    Ok((mask, flood))
 }
 
 /// Reads a dataset and computes its statistics.
@@ -123,86 +113,73 @@ pub fn compute(dataset: &Path) -> Result<DatasetStats> {
     let mut places = Vec::new();
     let mut class_counts = ClassStats::default();
     let mut skipped = Vec::new();
+    let mut read = ReadSummary::default();
     let (mut models, mut years, mut types) = (
         Histogram::default(),
         Histogram::default(),
         Histogram::default(),
     );
-    let mut dirs: Vec<PathBuf> = std::fs::read_dir(dataset)
-        .with_context(|| format!("cannot read {}", dataset.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.join("dump.json").is_file())
-        .collect();
-    dirs.sort();
-    for dir in &dirs {
-        let name = dir
-            .file_name()
-            .and_then(|n| n.to_str())
-            .unwrap_or("?")
-            .to_string();
-        let dump = read_json(&dir.join("dump.json"))?;
+    for place in dataset_walk::places(dataset)? {
+        let found = dataset_walk::place_samples(&place, &mut read)?;
+        let name = found.name;
         let mut positions = Vec::new();
-        let mut pairs = 0;
-        for seq in dump.as_object().into_iter().flat_map(|m| m.values()) {
-            let cameras = &seq["cameras"];
-            for (view, v) in seq["views"].as_object().into_iter().flatten() {
-                let id = view.split('_').next().unwrap_or(view);
-                let mask_path = dir.join("semantic_masks").join(format!("{id}.npy"));
-                let image_path = dir.join("images").join(format!("{view}.jpg"));
-                if !mask_path.is_file() || !image_path.is_file() {
-                    continue;
+        let pairs = found.samples.len();
+        for s in &found.samples {
+            let v = &s.view;
+            if let (Some(lat), Some(lon)) = (v.lat, v.lon) {
+                positions.push(LatLon::new(lat, lon));
+            }
+            if let Some(ms) = v.capture_time_ms {
+                years.add(year_of_ms(ms).to_string());
+            }
+            let half_fov = v.camera.as_ref().and_then(|c| match c.params.as_slice() {
+                [fx, _, cx, ..] if *fx > 0.0 => Some(cx / fx),
+                _ => None,
+            });
+            match load_masks(s) {
+                Ok((mask, flood)) => {
+                    read.read(s.format());
+                    class_counts.add(&mask, flood.as_ref(), half_fov)
                 }
-                pairs += 1;
-                if let (Some(lat), Some(lon)) = (v["latlong"][0].as_f64(), v["latlong"][1].as_f64())
-                {
-                    positions.push(LatLon::new(lat, lon));
-                }
-                if let Some(ms) = v["capture_time"].as_i64() {
-                    years.add(year_of_ms(ms).to_string());
-                }
-                let cam = &cameras[view.as_str()]["params"];
-                let half_fov = match (cam[0].as_f64(), cam[2].as_f64()) {
-                    (Some(fx), Some(cx)) if fx > 0.0 => Some(cx / fx),
-                    _ => None,
-                };
-                let flood_path = dir.join("flood_fill").join(format!("{id}.npy"));
-                match load_mask(&mask_path).and_then(|m| Ok((m, load_flood(&flood_path)?))) {
-                    Ok((mask, flood)) => class_counts.add(&mask, flood.as_ref(), half_fov),
-                    Err(e) => skipped.push(format!("{name}/{id}: {e:#}")),
+                Err(e) => {
+                    read.skip(
+                        "unreadable mask",
+                        format!("{name} {}: {e:#}", v.id),
+                    );
+                    skipped.push(format!("{name}/{}: {e:#}", v.id));
                 }
             }
         }
         // Camera models and types from the metadata table, when present.
-        let meta = dir.join("image_metadata_filtered_processed.parquet");
+        let meta = place.table(TableFile::ImageMetadataFilteredProcessed);
         if meta.is_file() {
-            let t = mapit_table::Table::from_parquet(&fsio::read(&meta)?)
+            let rows = parse_metadata(&fsio::read(&meta)?)
                 .with_context(|| format!("{}", meta.display()))?;
-            let col = |n: &str| t.utf8(n).ok();
-            if let (Some(make), Some(model)) = (col("make"), col("model")) {
-                for (a, b) in make.iter().zip(model) {
-                    if a.is_some() || b.is_some() {
-                        models.add(
-                            format!(
-                                "{} {}",
-                                a.as_deref().unwrap_or(""),
-                                b.as_deref().unwrap_or("")
-                            )
-                            .trim()
-                            .to_string(),
-                        );
-                    }
+            let mut rows: Vec<_> = rows.into_iter().collect();
+            rows.sort_by(|a, b| a.0.cmp(&b.0));
+            for (_, m) in rows {
+                if m.make.is_some() || m.model.is_some() {
+                    models.add(
+                        format!(
+                            "{} {}",
+                            m.make.as_deref().unwrap_or(""),
+                            m.model.as_deref().unwrap_or("")
+                        )
+                        .trim()
+                        .to_string(),
+                    );
+                }
+                if let Some(c) = m.camera_type {
+                    types.add(c);
                 }
             }
-            if let Some(ct) = col("camera_type") {
-                ct.iter().flatten().for_each(|c| types.add(c.clone()));
-            }
         }
-        let area_km2 = place_area_km2(&positions);
-        let yields_path = dir.join("yields.json");
+    let area_km2 = place_area_km2(&positions);
+        let yields_path = place.file(curate::YIELDS_FILE);
         let yields = if yields_path.is_file() {
             Some(read_json(&yields_path)?)
         } else {
-            curation_yields(dir)
+            curation_yields(&place)
         };
         places.push(PlaceStats {
             name,
@@ -228,6 +205,7 @@ pub fn compute(dataset: &Path) -> Result<DatasetStats> {
         camera_model_histogram: models,
         capture_year_histogram: years,
         skipped,
+        read,
     })
 }
 
@@ -235,26 +213,19 @@ pub fn compute(dataset: &Path) -> Result<DatasetStats> {
 /// the files it leaves: image points, metadata, each filter (its
 /// `filter_report.json`), keyframes, images and masks. Keys are numbered in
 /// stage order. `None` when none of those files exists.
-fn curation_yields(dir: &Path) -> Option<serde_json::Value> {
+fn curation_yields(place: &Place) -> Option<serde_json::Value> {
     let mut y = serde_json::Map::new();
-    let rows = |name: &str| -> Option<usize> {
-        let bytes = std::fs::read(dir.join(name)).ok()?;
+    let rows = |table: TableFile| -> Option<usize> {
+        let bytes = std::fs::read(place.table(table)).ok()?;
         Some(mapit_table::Table::from_parquet(&bytes).ok()?.num_rows())
     };
-    let count = |sub: &str, suffix: &str| -> Option<usize> {
-        let n = std::fs::read_dir(dir.join(sub))
-            .ok()?
-            .filter_map(|e| e.ok())
-            .filter(|e| e.file_name().to_str().is_some_and(|n| n.ends_with(suffix)));
-        Some(n.count())
-    };
-    if let Some(n) = rows("image_points.parquet") {
+    if let Some(n) = rows(TableFile::ImagePoints) {
         y.insert("1 image points".into(), n.into());
     }
-    if let Some(n) = rows("image_metadata.parquet") {
+    if let Some(n) = rows(TableFile::ImageMetadata) {
         y.insert("2 metadata".into(), n.into());
     }
-    if let Ok(report) = read_json(&dir.join("filter_report.json")) {
+    if let Ok(report) = read_json(&place.file(curate::FILTER_REPORT_FILE)) {
         for (i, st) in report["stages"]
             .as_array()
             .into_iter()
@@ -266,7 +237,7 @@ fn curation_yields(dir: &Path) -> Option<serde_json::Value> {
             }
         }
     }
-    if let Ok(k) = read_json(&dir.join("keyframes.json")) {
+    if let Ok(k) = read_json(&place.file(curate::KEYFRAMES_FILE)) {
         let n: usize = k["sequences"]
             .as_object()
             .into_iter()
@@ -275,10 +246,11 @@ fn curation_yields(dir: &Path) -> Option<serde_json::Value> {
             .sum();
         y.insert("4 keyframes".into(), n.into());
     }
-    if let Some(n) = count("images", "_undistorted.jpg") {
+    if place.images_dir().is_dir() {
+        let n = dataset_walk::image_ids_on_disk(place).len();
         y.insert("5 images".into(), n.into());
     }
-    if let Some(n) = count("semantic_masks", ".npy") {
+    if let Some(n) = dataset_walk::count_masks(place, MaskKind::Semantic) {
         y.insert("6 BEV masks".into(), n.into());
     }
     (!y.is_empty()).then_some(serde_json::Value::Object(y))
@@ -344,9 +316,10 @@ pub fn run(args: StatsArgs, v: Verbosity) -> Result<bool> {
             println!("  {k} {c}");
         }
     }
-    for sk in &s.skipped {
-        eprintln!("warning: left out of the class counts: {sk}");
+    for sk in &s.read.details {
+        eprintln!("warning: skipped {sk}");
     }
+    println!("\n{}", s.read);
     let json = args.json.unwrap_or_else(|| args.dataset.join("stats.json"));
     fsio::write_atomic(&json, serde_json::to_string_pretty(&s)?.as_bytes())?;
     if !v.quiet {

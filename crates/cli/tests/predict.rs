@@ -187,8 +187,7 @@ fn weights_convert_round_trips_and_eval_scores_a_perfect_prediction() {
 #[test]
 fn predict_reads_a_real_jpeg_and_rejects_what_does_not_decode() {
     let dir = tmp("predict-jpeg");
-    let photo = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/fixtures/images/lund/05.jpg");
+    let photo = mapit_fixtures::path("images/lund/05.jpg");
     let out = dir.join("out");
     // 1024×768, FocalLengthIn35mmFilm 35: f ≈ 0.9722 · 1024 px.
     let r = mapit(&[

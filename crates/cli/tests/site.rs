@@ -361,10 +361,8 @@ fn site_of_a_small_dataset() {
             assert!(checked > 1000);
             // Thumbnails: 320 × 240 JPEGs of the 1024 × 768 photos.
             let t = &files[&format!("img/{ps}/{id}.thumb.jpg")];
-            let mut d = zune_jpeg::JpegDecoder::new(t.as_slice());
-            d.decode_headers().unwrap();
-            let info = d.info().unwrap();
-            assert_eq!((info.width, info.height), (320, 240));
+            let img = mapit_photo::decode_rgb(t, 8192).unwrap();
+            assert_eq!((img.width, img.height), (320, 240));
             assert!(files.contains_key(&format!("img/{ps}/{id}.preview.png")));
             assert!(files.contains_key(&format!("img/{ps}/{id}.vis.png")));
         }
@@ -436,14 +434,6 @@ fn site_of_a_small_dataset() {
             if href.starts_with("https://") || href.starts_with('#') {
                 continue;
             }
-            if href.contains("app/index.html#image=") {
-                // The app is published beside the site, not inside it.
-                assert!(
-                    href.starts_with(&"../".repeat(rel.matches('/').count() + 1)),
-                    "{rel}: {href}"
-                );
-                continue;
-            }
             let f = resolve(rel, href);
             assert!(files.contains_key(&f), "{rel}: link {href} → {f} missing");
         }
@@ -459,7 +449,8 @@ fn site_of_a_small_dataset() {
         "{sample}"
     );
     assert!(sample.contains(&format!("https://www.mapillary.com/app/?pKey={first}")));
-    assert!(sample.contains(&format!(r#"href="../../../app/index.html#image={first}""#)));
+    // Neither --app nor --app-url: no app to link to, so no link.
+    assert!(!sample.contains("app-link"), "{sample}");
     assert!(sample.contains("2019-01-01 00:00:00 UTC"));
     assert!(sample.contains("995.50, 995.50, 512.00, 384.00"));
 
@@ -603,4 +594,180 @@ fn unreadable_mask_leaves_the_sample_out() {
     let page = std::fs::read_to_string(out.join("samples/lund/11.html")).unwrap();
     assert!(page.contains("No visibility mask"));
     assert!(!out.join("img/lund/11.vis.png").exists());
+}
+
+/// Every local `href` and `src` on every HTML page under `site` (the copied
+/// app's pages included), resolved against its page, that names no file.
+/// Absolute URLs are left to the browser check; a root-relative link is
+/// broken by definition, since the site may be put below any path.
+fn broken_links(site: &Path) -> Vec<String> {
+    let files = snapshot(site);
+    let mut broken = Vec::new();
+    let mut checked = 0;
+    for rel in files.keys().filter(|k| k.ends_with(".html")) {
+        let html = String::from_utf8_lossy(&files[rel]).into_owned();
+        for url in attr_values(&html, "href")
+            .into_iter()
+            .chain(attr_values(&html, "src"))
+        {
+            if url.starts_with('#') || url.starts_with("data:") || url.contains("://") {
+                continue;
+            }
+            checked += 1;
+            let target = resolve(rel, url);
+            if url.starts_with('/') || !site.join(&target).is_file() {
+                broken.push(format!("{rel}: {url} → {target}"));
+            }
+        }
+    }
+    assert!(checked > 20, "only {checked} local links: the walk is broken");
+    broken
+}
+
+/// Two good samples (Lund photos, empty masks) in MIA's layout.
+fn two_sample_dataset(root: &Path) -> PathBuf {
+    let dataset = root.join("dataset");
+    let dir = dataset.join("lund");
+    for sub in ["images", "semantic_masks"] {
+        std::fs::create_dir_all(dir.join(sub)).unwrap();
+    }
+    let mut views = serde_json::Map::new();
+    for (i, id) in ["11", "22"].iter().enumerate() {
+        std::fs::copy(
+            fixtures().join(format!("images/lund/{:02}.jpg", i + 1)),
+            dir.join(format!("images/{id}_undistorted.jpg")),
+        )
+        .unwrap();
+        std::fs::write(
+            dir.join(format!("semantic_masks/{id}.npy")),
+            encode(
+                Dtype::Bool,
+                &[MASK_SIZE, MASK_SIZE, NUM_CLASSES],
+                &vec![0; MASK_SIZE * MASK_SIZE * NUM_CLASSES],
+            ),
+        )
+        .unwrap();
+        views.insert(
+            format!("{id}_undistorted"),
+            serde_json::json!({"latlong": [55.6982 + i as f64 * 1e-4, 13.1945], "capture_time": 1_625_000_000_000i64}),
+        );
+    }
+    std::fs::write(
+        dir.join("dump.json"),
+        serde_json::json!({"s": {"views": views}}).to_string(),
+    )
+    .unwrap();
+    dataset
+}
+
+/// A stand-in for trunk's `dist/`: a page and the script it loads, in a
+/// sub-folder as trunk's copied folders are.
+fn fake_app(root: &Path) -> PathBuf {
+    let app = root.join("dist");
+    std::fs::create_dir_all(app.join("sample")).unwrap();
+    std::fs::write(
+        app.join("index.html"),
+        r#"<!doctype html><html><head><script type="module" src="./mapit-web-1a2b.js"></script></head><body><a href="sample/lund.json">sample</a></body></html>"#,
+    )
+    .unwrap();
+    std::fs::write(app.join("mapit-web-1a2b.js"), b"export default 1;\n").unwrap();
+    std::fs::write(app.join("sample/lund.json"), b"{}\n").unwrap();
+    app
+}
+
+/// `mapit site` without `--app` or `--app-url`: sample pages carry no app
+/// link, and no local link on any page is broken.
+#[test]
+fn no_app_no_app_link_and_no_broken_link() {
+    let root = tmp("site-noapp");
+    let dataset = two_sample_dataset(&root);
+    let out = root.join("site");
+    let o = mapit(&[
+        "site",
+        dataset.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--no-tiles",
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let page = std::fs::read_to_string(out.join("samples/lund/11.html")).unwrap();
+    assert!(!page.contains("app-link") && !page.contains("app/index.html"));
+    assert!(!out.join("app").exists());
+    assert_eq!(broken_links(&out), Vec::<String>::new());
+}
+
+/// `mapit site --app DIR` copies the app into the site; the sample pages'
+/// links reach it and nothing on any page (the app's included) is broken.
+/// A rerun without `--app` removes it again, and a folder without an
+/// `index.html` is refused before anything is written.
+#[test]
+fn app_copied_into_the_site_is_linked_and_nothing_is_broken() {
+    let root = tmp("site-app");
+    let dataset = two_sample_dataset(&root);
+    let app = fake_app(&root);
+    let out = root.join("site");
+    let site = |extra: &[&str]| {
+        let mut args = vec![
+            "site",
+            dataset.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--no-tiles",
+            "-q",
+        ];
+        args.extend_from_slice(extra);
+        mapit(&args)
+    };
+    let o = site(&["--app", app.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["index.html", "mapit-web-1a2b.js", "sample/lund.json"] {
+        assert_eq!(
+            std::fs::read(out.join("app").join(f)).unwrap(),
+            std::fs::read(app.join(f)).unwrap(),
+            "app/{f}"
+        );
+    }
+    for id in ["11", "22"] {
+        let page = std::fs::read_to_string(out.join(format!("samples/lund/{id}.html"))).unwrap();
+        let link = format!(r#"<a class="app-link" href="../../app/index.html#image={id}">"#);
+        assert!(page.contains(&link), "{page}");
+    }
+    assert_eq!(broken_links(&out), Vec::<String>::new());
+
+    // An absolute --app-url wins over the copied app for the link.
+    let o = site(&[
+        "--app",
+        app.to_str().unwrap(),
+        "--app-url",
+        "https://app.example/#image={id}",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let page = std::fs::read_to_string(out.join("samples/lund/11.html")).unwrap();
+    assert!(page.contains(r#"href="https://app.example/#image=11""#));
+
+    // Without --app the app goes with the rest of the earlier run's files.
+    let o = site(&[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!out.join("app").exists(), "the earlier app is swept");
+    let page = std::fs::read_to_string(out.join("samples/lund/11.html")).unwrap();
+    assert!(!page.contains("app-link"));
+    assert_eq!(broken_links(&out), Vec::<String>::new());
+
+    // Not an app folder: refused, naming it, and nothing is written.
+    let empty = root.join("not-an-app");
+    std::fs::create_dir_all(&empty).unwrap();
+    let fresh = root.join("fresh");
+    let o = mapit(&[
+        "site",
+        dataset.to_str().unwrap(),
+        "-o",
+        fresh.to_str().unwrap(),
+        "--app",
+        empty.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("not-an-app") && stderr.contains("index.html"), "{stderr}");
+    assert!(!fresh.exists());
 }

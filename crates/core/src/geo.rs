@@ -18,12 +18,12 @@ pub const WGS84_F: f64 = 1.0 / 298.257_223_563;
 /// WGS84 first eccentricity squared.
 pub const WGS84_E2: f64 = WGS84_F * (2.0 - WGS84_F);
 
-/// A position in degrees (WGS84).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// A position in degrees (WGS84): the one position type of every crate.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
 pub struct LatLon {
-    /// Latitude in degrees.
+    /// Latitude in degrees, −90..=90.
     pub lat: f64,
-    /// Longitude in degrees.
+    /// Longitude in degrees, −180..=180.
     pub lon: f64,
 }
 
@@ -32,6 +32,29 @@ impl LatLon {
     pub const fn new(lat: f64, lon: f64) -> Self {
         LatLon { lat, lon }
     }
+
+    /// Whether both components are finite and inside the WGS84 range.
+    pub fn is_valid(&self) -> bool {
+        self.lat.is_finite()
+            && self.lon.is_finite()
+            && (-90.0..=90.0).contains(&self.lat)
+            && (-180.0..=180.0).contains(&self.lon)
+    }
+}
+
+/// The mean Earth radius (IUGG, metres): the sphere for distances where
+/// nobody else's radius must be matched.
+pub const MEAN_EARTH_RADIUS_M: f64 = 6_371_008.8;
+
+/// Great-circle distance in metres between two positions on a sphere of
+/// `radius_m` (the haversine formula; callers that must reproduce someone's
+/// numbers pass that someone's radius).
+pub fn haversine_m(a: LatLon, b: LatLon, radius_m: f64) -> f64 {
+    let (p1, p2) = (a.lat.to_radians(), b.lat.to_radians());
+    let dp = p2 - p1;
+    let dl = (b.lon - a.lon).to_radians();
+    let h = (dp / 2.0).sin().powi(2) + p1.cos() * p2.cos() * (dl / 2.0).sin().powi(2);
+    2.0 * h.sqrt().min(1.0).asin() * radius_m
 }
 
 /// Earth-centred, earth-fixed coordinates of a point on the ellipsoid surface.

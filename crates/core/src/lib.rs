@@ -19,6 +19,13 @@
 //!   `mapit eval` and the browser app alike.
 //! - [`wire`]: the protobuf wire-format reader used by OSM PBF and Mapillary
 //!   vector tiles.
+//! - [`time`]: UTC calendar arithmetic (capture times, dates on the site);
+//!   [`url`]: percent-encoding of query values and form bodies. Every client
+//!   (data engine, browser app) encodes and dates the same way because there
+//!   is one copy of each.
+//! - [`zip`]: the ZIP reader behind PyTorch checkpoints (`mapit-mapper`) and
+//!   NumPy's `.npz` masks (`mapit-dataset`); deflate through miniz_oxide,
+//!   the one dependency beyond serde and thiserror.
 #![warn(missing_docs)]
 
 pub mod class;
@@ -27,8 +34,11 @@ pub mod mask;
 pub mod metrics;
 pub mod npy;
 pub mod pose;
+pub mod time;
+pub mod url;
 pub mod utm;
 pub mod wire;
+pub mod zip;
 
 pub use class::BevClass;
 pub use geo::{LatLon, LocalFrame};

@@ -1,4 +1,4 @@
-//! MIA's BEV metrics (spec `mapper-model.md` §4), shared by `mapit eval`
+//! MIA's BEV metrics, shared by `mapit eval`
 //! and the browser app so that the IoU a visitor sees for one pair is
 //! computed exactly as the dataset evaluation computes it.
 //!

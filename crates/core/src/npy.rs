@@ -191,7 +191,12 @@ pub fn decode(bytes: &[u8]) -> Result<Array, NpyError> {
         })
         .collect::<Result<Vec<_>, _>>()?;
     let data = &bytes[start + hlen..];
-    let expected = shape.iter().product::<usize>() * dtype.size();
+    // A shape whose size overflows cannot match any data: report it as the
+    // largest size rather than wrapping around.
+    let expected = shape
+        .iter()
+        .try_fold(dtype.size(), |n, &d| n.checked_mul(d))
+        .unwrap_or(usize::MAX);
     if data.len() != expected {
         return Err(NpyError::Length {
             actual: data.len(),
@@ -231,6 +236,13 @@ mod tests {
         assert_eq!(a.shape, vec![3]);
         assert_eq!(a.to_f32().unwrap(), vec![1.0, 2.0, 3.0]);
         assert!(String::from_utf8_lossy(&bytes).contains("(3,)"));
+    }
+
+    #[test]
+    fn a_shape_too_large_to_count_is_an_error() {
+        let mut bytes = header(Dtype::F32, &[1 << 40, 1 << 40]);
+        bytes.extend_from_slice(&[0; 16]);
+        assert!(matches!(decode(&bytes), Err(NpyError::Length { .. })));
     }
 
     #[test]

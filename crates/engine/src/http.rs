@@ -5,7 +5,7 @@
 //!
 //! MIA sent Graph and CDN requests without any retry, retried tiles three
 //! times without backoff (bad tokens included) and had no Nominatim throttle
-//! (weaknesses §6.13–§6.15). Here every answer goes through a [`Verdict`]:
+//!. Here every answer goes through a [`Verdict`]:
 //! the caller's classifier says whether a response is data, a retryable
 //! failure (timeouts, 429, 5xx, `"is_transient": true`, a truncated body,
 //! an Overpass runtime-error remark) or a permanent one (bad token, missing

@@ -34,11 +34,13 @@
 #![warn(missing_docs)]
 
 pub mod config;
-pub mod fsio;
+pub use mapit_fsio as fsio;
 pub mod http;
+mod stage;
 pub mod stages;
 mod state;
-mod tables;
+/// MIA's Parquet tables live with the rest of the layout, in `mapit-dataset`.
+use mapit_dataset::tables;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -11,41 +11,60 @@
 
 use std::path::{Path, PathBuf};
 
+use mapit_dataset::layout::{self, MaskFormat, MaskKind, Place, TableFile};
 use serde::{Deserialize, Serialize};
 
-use crate::stages::Stage;
+use crate::stage::Stage;
 use crate::{fsio, Ctx, EngineError};
 
-/// The files of one place.
+/// The files of one place: MIA's layout ([`mapit_dataset::layout`]) plus
+/// the engine's checkpoints under `cache/`.
 #[derive(Debug, Clone)]
 pub(crate) struct PlaceDir {
     pub(crate) root: PathBuf,
+    place: Place,
 }
 
 impl PlaceDir {
     pub(crate) fn new(root: PathBuf) -> PlaceDir {
-        PlaceDir { root }
+        PlaceDir {
+            place: Place::new(root.clone()),
+            root,
+        }
     }
     pub(crate) fn path(&self, name: &str) -> PathBuf {
         self.root.join(name)
     }
     pub(crate) fn boundary(&self) -> PathBuf {
-        self.path("boundary_info.json")
+        self.place.boundary()
+    }
+    pub(crate) fn dump(&self) -> PathBuf {
+        self.place.dump()
+    }
+    pub(crate) fn table(&self, table: TableFile) -> PathBuf {
+        self.place.table(table)
+    }
+    pub(crate) fn split(&self) -> PathBuf {
+        self.place.split()
+    }
+    /// A mask folder (the engine writes `.npy`).
+    pub(crate) fn mask_dir(&self, kind: MaskKind) -> PathBuf {
+        self.place.mask_dir(kind)
     }
     pub(crate) fn cache(&self, sub: &str) -> PathBuf {
         self.root.join("cache").join(sub)
     }
     pub(crate) fn images(&self) -> PathBuf {
-        self.path("images")
+        self.place.images_dir()
     }
     pub(crate) fn image(&self, id: &str) -> PathBuf {
-        self.images().join(format!("{id}_undistorted.jpg"))
+        self.place.image_of_id(id)
     }
     pub(crate) fn semantic(&self, id: &str) -> PathBuf {
-        self.path("semantic_masks").join(format!("{id}.npy"))
+        self.place.mask(MaskKind::Semantic, id, MaskFormat::Npy)
     }
     pub(crate) fn flood(&self, id: &str) -> PathBuf {
-        self.path("flood_fill").join(format!("{id}.npy"))
+        self.place.mask(MaskKind::Visibility, id, MaskFormat::Npy)
     }
     pub(crate) fn view(&self, id: &str) -> PathBuf {
         self.cache("views").join(format!("{id}.json"))
@@ -152,7 +171,7 @@ impl PlaceDir {
         for stage in Stage::ALL {
             for f in self.failures(stage)? {
                 let line = serde_json::to_string(&f).map_err(|e| EngineError::Data {
-                    path: self.path("failed.jsonl"),
+                    path: self.path(layout::curate::FAILED_FILE),
                     message: e.to_string(),
                 })?;
                 text.push_str(&line);
@@ -160,7 +179,7 @@ impl PlaceDir {
                 n += 1;
             }
         }
-        ctx.write(&self.path("failed.jsonl"), text.as_bytes())?;
+        ctx.write(&self.path(layout::curate::FAILED_FILE), text.as_bytes())?;
         Ok(n)
     }
 }

@@ -19,7 +19,7 @@ fn json(p: &std::path::Path) -> Value {
 }
 
 /// The recorded entities that MIA's rural pipeline keeps, computed here
-/// from the raw fixture JSON with the spec's formulas (§2.2), not with the
+/// from the raw fixture JSON with the spec's formulas, not with the
 /// code under test.
 fn expected_filtered() -> BTreeSet<String> {
     let dir = fixtures().join("mapillary/graph");
@@ -122,10 +122,8 @@ fn a_small_place_becomes_a_complete_dataset() {
     assert!(views.is_subset(&expected));
     for id in &views {
         let jpg = std::fs::read(place.join(format!("images/{id}_undistorted.jpg"))).unwrap();
-        let mut d = zune_jpeg::JpegDecoder::new(&jpg);
-        d.decode().unwrap();
-        let info = d.info().unwrap();
-        assert_eq!((info.width, info.height), (512, 384));
+        let img = mapit_photo::decode_rgb(&jpg, 8192).unwrap();
+        assert_eq!((img.width, img.height), (512, 384));
         // Stage 7: both masks, in the shapes MIA's loader reads.
         let sem = mapit_core::npy::decode(
             &std::fs::read(place.join(format!("semantic_masks/{id}.npy"))).unwrap(),

@@ -1,7 +1,11 @@
-//! MIA's image filter pipeline (`mia/fpv/filters.py` and its YAML files):
-//! an ordered list of [`Filter`]s, each a [`FilterFn`] with MIA's exact
-//! maths, run over any records that expose MIA's column names ([`Columns`]),
-//! reporting the yield of every stage ([`FilterReport`]).
+//! MIA's image filter pipeline (`mia/fpv/filters.py`): an ordered list of
+//! [`Filter`]s, each a [`FilterFn`] with MIA's exact maths, run over any
+//! records that expose MIA's column names ([`Columns`]), reporting the yield
+//! of every stage ([`FilterReport`]). [`Filter::from_call`] turns a function
+//! name and its keyword arguments, as a pipeline file gives them, into a
+//! filter; reading the file itself (MIA's YAML) is the engine's job, so the
+//! browser app and the engine make the same filter decisions from the same
+//! typed calls.
 //!
 //! The record types of this crate implement [`Columns`]:
 //! [`ImageEntity`] (the Graph metadata of Stage
@@ -29,8 +33,7 @@ use std::fmt;
 
 use crate::graph::ImageEntity;
 use crate::mvt::ImagePoint;
-use crate::time::year_start_ms;
-use crate::yaml::{self, Yaml, YamlError};
+use mapit_core::time::year_start_ms;
 
 /// Earth radius used by MIA's haversine, metres (WGS84 equatorial radius).
 pub const HAVERSINE_RADIUS_M: f64 = 6_378_137.0;
@@ -305,11 +308,11 @@ pub fn angle_dist(a: f64, b: f64) -> f64 {
 /// MIA's haversine distance in metres between `(lon1, lat1)` and
 /// `(lon2, lat2)` on a sphere of radius [`HAVERSINE_RADIUS_M`].
 pub fn haversine(lon1: f64, lat1: f64, lon2: f64, lat2: f64) -> f64 {
-    let (p1, p2) = (lat1.to_radians(), lat2.to_radians());
-    let dp = p2 - p1;
-    let dl = (lon2 - lon1).to_radians();
-    let a = (dp / 2.0).sin().powi(2) + p1.cos() * p2.cos() * (dl / 2.0).sin().powi(2);
-    2.0 * a.sqrt().asin() * HAVERSINE_RADIUS_M
+    mapit_core::geo::haversine_m(
+        mapit_core::LatLon::new(lat1, lon1),
+        mapit_core::LatLon::new(lat2, lon2),
+        HAVERSINE_RADIUS_M,
+    )
 }
 
 /// One filter function with its arguments (the names are MIA's).
@@ -568,71 +571,7 @@ pub struct Pipeline {
     pub filters: Vec<Filter>,
 }
 
-/// A filter YAML that cannot be used; each variant names the place.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum FilterError {
-    /// Not valid YAML of the supported subset.
-    #[error(transparent)]
-    Yaml(#[from] YamlError),
-    /// The document's structure is wrong.
-    #[error("filter pipeline: {0}")]
-    Structure(String),
-    /// A filter entry is wrong.
-    #[error("filter #{index} ({function}): {message}")]
-    Filter {
-        /// 0-based position in `filters`.
-        index: usize,
-        /// The function name as written.
-        function: String,
-        /// What is wrong.
-        message: String,
-    },
-}
-
 impl Pipeline {
-    /// Parses a filter-pipeline YAML file as MIA's
-    /// `FilterPipeline.load_from_yaml` reads it:
-    /// `filter_pipeline: {name, sequential?, verbose?, filters: [{function: {name?, kwargs…}}]}`.
-    pub fn from_yaml(text: &str) -> Result<Self, FilterError> {
-        let doc = yaml::parse(text)?;
-        let structure = |m: &str| FilterError::Structure(m.to_owned());
-        let root = doc
-            .get("filter_pipeline")
-            .ok_or_else(|| structure("no top-level `filter_pipeline` mapping"))?;
-        let Yaml::Map(entries) = root else {
-            return Err(structure("`filter_pipeline` is not a mapping"));
-        };
-        let mut name = String::new();
-        let mut sequential = true;
-        let mut filters = Vec::new();
-        for (k, v) in entries {
-            match (k.as_str(), v) {
-                ("name", Yaml::Str(s)) => name = s.clone(),
-                ("sequential", Yaml::Bool(b)) => sequential = *b,
-                ("verbose", Yaml::Bool(_)) => {}
-                ("filters", Yaml::Seq(items)) => {
-                    for (index, item) in items.iter().enumerate() {
-                        filters.push(parse_filter(index, item)?);
-                    }
-                }
-                ("filters", Yaml::Null) => {}
-                (k @ ("name" | "sequential" | "verbose" | "filters"), v) => {
-                    return Err(FilterError::Structure(format!(
-                        "`{k}` cannot be {}",
-                        v.type_name()
-                    )))
-                }
-                // MIA passes only primitive top-level keys on; others are ignored.
-                _ => {}
-            }
-        }
-        Ok(Pipeline {
-            name,
-            sequential,
-            filters,
-        })
-    }
-
     /// Runs the pipeline over `records` and returns the indices kept (in
     /// input order) with the yield report.
     pub fn apply<R: Columns>(&self, records: &[R]) -> (Vec<usize>, FilterReport) {
@@ -686,133 +625,184 @@ impl Pipeline {
     }
 }
 
-fn parse_filter(index: usize, item: &Yaml) -> Result<Filter, FilterError> {
-    let Yaml::Map(m) = item else {
-        return Err(FilterError::Structure(format!(
-            "filter #{index} is {} (expected `- function_name: {{…}}`)",
-            item.type_name()
-        )));
-    };
-    let [(function, args)] = m.as_slice() else {
-        return Err(FilterError::Structure(format!(
-            "filter #{index} must have exactly one function name, found {}",
-            m.len()
-        )));
-    };
-    let bad = |message: String| FilterError::Filter {
-        index,
-        function: function.clone(),
-        message,
-    };
-    let empty = Vec::new();
-    let args: &Vec<(String, Yaml)> = match args {
-        Yaml::Map(a) => a,
-        Yaml::Null => &empty,
-        other => {
-            return Err(bad(format!(
-                "arguments are {} (expected a mapping)",
-                other.type_name()
-            )))
-        }
-    };
-    let mut a = Args {
-        items: args,
-        used: vec![false; args.len()],
-    };
-    let name = a.string("name").map_err(&bad)?;
-    let column = |a: &mut Args, k: &str| -> Result<Column, String> {
-        let s = a.string(k)?.ok_or_else(|| format!("missing `{k}`"))?;
-        Column::from_name(&s).ok_or_else(|| format!("`{k}`: unknown column {s:?}"))
-    };
-    let function_fn = match function.as_str() {
-        "value_missing_filter" => {
-            let keys = a
-                .list("keys")
-                .map_err(&bad)?
-                .ok_or_else(|| bad("missing `keys`".into()))?;
-            let keys = keys
-                .iter()
-                .map(|k| match k {
-                    Scalar::Str(s) => Column::from_name(s).ok_or_else(|| bad(format!("`keys`: unknown column {s:?}"))),
-                    other => Err(bad(format!("`keys`: {other:?} is not a column name"))),
-                })
-                .collect::<Result<Vec<_>, _>>()?;
-            FilterFn::ValueMissing { keys }
-        }
-        "value_range_filter" => {
-            let key = column(&mut a, "key").map_err(&bad)?;
-            let from = a.number("from_v").map_err(&bad)?;
-            let to = a.number("to_v").map_err(&bad)?;
-            if from.is_none() && to.is_none() {
-                return Err(bad("needs `from_v`, `to_v` or both".into()));
-            }
-            FilterFn::ValueRange { key, from, to }
-        }
-        "value_in_list_filter" => {
-            let key = column(&mut a, "key").map_err(&bad)?;
-            let list = a.list("lst").map_err(&bad)?.ok_or_else(|| bad("missing `lst`".into()))?;
-            let exclude = a.boolean("exclude").map_err(&bad)?.unwrap_or(false);
-            FilterFn::ValueInList { key, list, exclude }
-        }
-        "date_filter" => {
-            let year = |a: &mut Args, k: &str| -> Result<Option<i64>, String> {
-                match a.number(k)? {
-                    Some(y) if y.fract() == 0.0 && (1..=9999).contains(&(y as i64)) => Ok(Some(y as i64)),
-                    Some(y) => Err(format!("`{k}`: {y} is not a year")),
-                    None => Ok(None),
-                }
-            };
-            let from_year = year(&mut a, "from_year").map_err(&bad)?;
-            let to_year = year(&mut a, "to_year").map_err(&bad)?;
-            if from_year.is_none() && to_year.is_none() {
-                return Err(bad("needs `from_year`, `to_year` or both".into()));
-            }
-            FilterFn::Date { from_year, to_year }
-        }
-        "quality_score_filter" => {
-            let from = a.number("from_score").map_err(&bad)?;
-            let to = a.number("to_score").map_err(&bad)?;
-            if from.is_none() && to.is_none() {
-                return Err(bad("needs `from_score`, `to_score` or both".into()));
-            }
-            FilterFn::QualityScore { from, to }
-        }
-        "angle_discrip_filter" | "loc_discrip_filter" => {
-            let thresh = a.number("thresh").map_err(&bad)?.ok_or_else(|| bad("missing `thresh`".into()))?;
-            let less_than = a.boolean("less_than").map_err(&bad)?.unwrap_or(true);
-            if function == "angle_discrip_filter" {
-                FilterFn::AngleDiscrepancy { thresh, less_than }
-            } else {
-                FilterFn::LocationDiscrepancy { thresh, less_than }
-            }
-        }
-        "processing_fields_filter" => FilterFn::ProcessingFields,
-        "sequence_sparsity_filter" => {
-            return Err(bad(
-                "is a stub in MIA (returns None, the run would crash); spatial thinning is keyframe selection (crate::keyframes)".into(),
-            ))
-        }
-        "in_shape_filter" => {
-            return Err(bad("needs a shape, so it is not a YAML filter; use tiles::Polygon::contains".into()))
-        }
-        other => return Err(bad(format!("unknown filter function {other:?}"))),
-    };
-    if let Some(k) = a.unused() {
-        return Err(bad(format!("unexpected argument `{k}`")));
-    }
-    Ok(Filter {
-        function: function_fn,
-        name,
-    })
+/// A keyword argument of a filter, as the pipeline file typed it.
+///
+/// Reading the file (MIA's YAML, in `mapit-engine`) is not this crate's job;
+/// what each function takes and what its arguments mean is.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Arg {
+    /// No value (`~`, or a key with nothing after it).
+    Null,
+    /// A boolean.
+    Bool(bool),
+    /// An integer.
+    Int(i64),
+    /// A float.
+    Float(f64),
+    /// A string.
+    Str(String),
+    /// A list.
+    List(Vec<Arg>),
+    /// Anything else (a mapping); its kind is named in messages.
+    Other(&'static str),
 }
 
+impl Arg {
+    fn type_name(&self) -> &'static str {
+        match self {
+            Arg::Null => "null",
+            Arg::Bool(_) => "a boolean",
+            Arg::Int(_) => "an integer",
+            Arg::Float(_) => "a float",
+            Arg::Str(_) => "a string",
+            Arg::List(_) => "a list",
+            Arg::Other(kind) => kind,
+        }
+    }
+}
+
+/// A filter call that cannot be used.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{message}")]
+pub struct ArgError {
+    /// The argument at fault; `None` when it is the call as a whole (an
+    /// unknown function, a missing argument).
+    pub key: Option<String>,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl ArgError {
+    fn of(key: &str, message: impl Into<String>) -> ArgError {
+        ArgError {
+            key: Some(key.to_owned()),
+            message: message.into(),
+        }
+    }
+
+    fn call(message: impl Into<String>) -> ArgError {
+        ArgError {
+            key: None,
+            message: message.into(),
+        }
+    }
+}
+
+impl Filter {
+    /// MIA's filter `function` with its keyword arguments, as
+    /// `FilterPipeline` builds it: `name` labels the filter, every other key
+    /// is a keyword of the function. A key that is not a known column, an
+    /// unknown or missing keyword and MIA's stub filters are refused here,
+    /// when the pipeline is loaded, rather than mid-run.
+    pub fn from_call(function: &str, args: &[(String, Arg)]) -> Result<Filter, ArgError> {
+        let mut a = Args {
+            items: args,
+            used: vec![false; args.len()],
+        };
+        let name = a.string("name")?;
+        let column = |a: &mut Args, k: &str| -> Result<Column, ArgError> {
+            let s = a
+                .string(k)?
+                .ok_or_else(|| ArgError::call(format!("missing `{k}`")))?;
+            Column::from_name(&s).ok_or_else(|| ArgError::of(k, format!("unknown column {s:?}")))
+        };
+        let function_fn = match function {
+            "value_missing_filter" => {
+                let keys = a
+                    .list("keys")?
+                    .ok_or_else(|| ArgError::call("missing `keys`"))?;
+                let keys = keys
+                    .iter()
+                    .map(|k| match k {
+                        Scalar::Str(s) => Column::from_name(s)
+                            .ok_or_else(|| ArgError::of("keys", format!("unknown column {s:?}"))),
+                        other => Err(ArgError::of("keys", format!("{other:?} is not a column name"))),
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                FilterFn::ValueMissing { keys }
+            }
+            "value_range_filter" => {
+                let key = column(&mut a, "key")?;
+                let from = a.number("from_v")?;
+                let to = a.number("to_v")?;
+                if from.is_none() && to.is_none() {
+                    return Err(ArgError::call("needs `from_v`, `to_v` or both"));
+                }
+                FilterFn::ValueRange { key, from, to }
+            }
+            "value_in_list_filter" => {
+                let key = column(&mut a, "key")?;
+                let list = a.list("lst")?.ok_or_else(|| ArgError::call("missing `lst`"))?;
+                let exclude = a.boolean("exclude")?.unwrap_or(false);
+                FilterFn::ValueInList { key, list, exclude }
+            }
+            "date_filter" => {
+                let year = |a: &mut Args, k: &str| -> Result<Option<i64>, ArgError> {
+                    match a.number(k)? {
+                        Some(y) if y.fract() == 0.0 && (1.0..=9999.0).contains(&y) => {
+                            Ok(Some(y as i64))
+                        }
+                        Some(y) => Err(ArgError::of(k, format!("{y} is not a year"))),
+                        None => Ok(None),
+                    }
+                };
+                let from_year = year(&mut a, "from_year")?;
+                let to_year = year(&mut a, "to_year")?;
+                if from_year.is_none() && to_year.is_none() {
+                    return Err(ArgError::call("needs `from_year`, `to_year` or both"));
+                }
+                FilterFn::Date { from_year, to_year }
+            }
+            "quality_score_filter" => {
+                let from = a.number("from_score")?;
+                let to = a.number("to_score")?;
+                if from.is_none() && to.is_none() {
+                    return Err(ArgError::call("needs `from_score`, `to_score` or both"));
+                }
+                FilterFn::QualityScore { from, to }
+            }
+            "angle_discrip_filter" | "loc_discrip_filter" => {
+                let thresh = a
+                    .number("thresh")?
+                    .ok_or_else(|| ArgError::call("missing `thresh`"))?;
+                let less_than = a.boolean("less_than")?.unwrap_or(true);
+                if function == "angle_discrip_filter" {
+                    FilterFn::AngleDiscrepancy { thresh, less_than }
+                } else {
+                    FilterFn::LocationDiscrepancy { thresh, less_than }
+                }
+            }
+            "processing_fields_filter" => FilterFn::ProcessingFields,
+            "sequence_sparsity_filter" => {
+                return Err(ArgError::call(
+                    "is a stub in MIA (returns None, the run would crash); spatial thinning is keyframe selection (crate::keyframes)",
+                ))
+            }
+            "in_shape_filter" => {
+                return Err(ArgError::call(
+                    "needs a shape, so it is not a pipeline filter; use tiles::Polygon::contains",
+                ))
+            }
+            other => return Err(ArgError::call(format!("unknown filter function {other:?}"))),
+        };
+        if let Some(k) = a.unused() {
+            return Err(ArgError::of(k, format!("unexpected argument `{k}`")));
+        }
+        Ok(Filter {
+            function: function_fn,
+            name,
+        })
+    }
+}
+
+/// The arguments of one call, each to be taken once.
 struct Args<'a> {
-    items: &'a [(String, Yaml)],
+    items: &'a [(String, Arg)],
     used: Vec<bool>,
 }
 
 impl Args<'_> {
-    fn take(&mut self, key: &str) -> Option<&Yaml> {
+    fn take(&mut self, key: &str) -> Option<&Arg> {
         let i = self.items.iter().position(|(k, _)| k == key)?;
         self.used[i] = true;
         Some(&self.items[i].1)
@@ -824,42 +814,48 @@ impl Args<'_> {
             .find(|(_, u)| !**u)
             .map(|((k, _), _)| k.as_str())
     }
-    fn string(&mut self, key: &str) -> Result<Option<String>, String> {
+    fn wrong(key: &str, v: &Arg, expected: &str) -> ArgError {
+        ArgError::of(
+            key,
+            format!("`{key}` is {} (expected {expected})", v.type_name()),
+        )
+    }
+    fn string(&mut self, key: &str) -> Result<Option<String>, ArgError> {
         match self.take(key) {
-            None | Some(Yaml::Null) => Ok(None),
-            Some(Yaml::Str(s)) => Ok(Some(s.clone())),
-            Some(v) => Err(format!("`{key}` is {} (expected a string)", v.type_name())),
+            None | Some(Arg::Null) => Ok(None),
+            Some(Arg::Str(s)) => Ok(Some(s.clone())),
+            Some(v) => Err(Self::wrong(key, v, "a string")),
         }
     }
-    fn number(&mut self, key: &str) -> Result<Option<f64>, String> {
+    fn number(&mut self, key: &str) -> Result<Option<f64>, ArgError> {
         match self.take(key) {
-            None | Some(Yaml::Null) => Ok(None),
-            Some(Yaml::Int(i)) => Ok(Some(*i as f64)),
-            Some(Yaml::Float(f)) if !f.is_nan() => Ok(Some(*f)),
-            Some(v) => Err(format!("`{key}` is {} (expected a number)", v.type_name())),
+            None | Some(Arg::Null) => Ok(None),
+            Some(Arg::Int(i)) => Ok(Some(*i as f64)),
+            Some(Arg::Float(f)) if !f.is_nan() => Ok(Some(*f)),
+            Some(v) => Err(Self::wrong(key, v, "a number")),
         }
     }
-    fn boolean(&mut self, key: &str) -> Result<Option<bool>, String> {
+    fn boolean(&mut self, key: &str) -> Result<Option<bool>, ArgError> {
         match self.take(key) {
-            None | Some(Yaml::Null) => Ok(None),
-            Some(Yaml::Bool(b)) => Ok(Some(*b)),
-            Some(v) => Err(format!("`{key}` is {} (expected a boolean)", v.type_name())),
+            None | Some(Arg::Null) => Ok(None),
+            Some(Arg::Bool(b)) => Ok(Some(*b)),
+            Some(v) => Err(Self::wrong(key, v, "a boolean")),
         }
     }
-    fn list(&mut self, key: &str) -> Result<Option<Vec<Scalar>>, String> {
+    fn list(&mut self, key: &str) -> Result<Option<Vec<Scalar>>, ArgError> {
         let items = match self.take(key) {
-            None | Some(Yaml::Null) => return Ok(None),
-            Some(Yaml::Seq(s)) => s,
-            Some(v) => return Err(format!("`{key}` is {} (expected a list)", v.type_name())),
+            None | Some(Arg::Null) => return Ok(None),
+            Some(Arg::List(s)) => s,
+            Some(v) => return Err(Self::wrong(key, v, "a list")),
         };
         items
             .iter()
             .map(|v| match v {
-                Yaml::Str(s) => Ok(Scalar::Str(s.clone())),
-                Yaml::Int(i) => Ok(Scalar::Num(*i as f64)),
-                Yaml::Float(f) => Ok(Scalar::Num(*f)),
-                Yaml::Bool(b) => Ok(Scalar::Bool(*b)),
-                other => Err(format!("`{key}` holds {}", other.type_name())),
+                Arg::Str(s) => Ok(Scalar::Str(s.clone())),
+                Arg::Int(i) => Ok(Scalar::Num(*i as f64)),
+                Arg::Float(f) => Ok(Scalar::Num(*f)),
+                Arg::Bool(b) => Ok(Scalar::Bool(*b)),
+                other => Err(ArgError::of(key, format!("`{key}` holds {}", other.type_name()))),
             })
             .collect::<Result<Vec<_>, _>>()
             .map(Some)
@@ -895,6 +891,45 @@ mod tests {
             normalize_make_model("GoPro_Fusion FS1.04.01.80.00"),
             "goprofusionfs1.04.01.80.00"
         );
+    }
+
+    #[test]
+    fn calls_are_checked_when_built() {
+        let args = |a: &[(&str, Arg)]| -> Vec<(String, Arg)> {
+            a.iter().map(|(k, v)| (k.to_string(), v.clone())).collect()
+        };
+        let f = Filter::from_call(
+            "value_in_list_filter",
+            &args(&[
+                ("name", Arg::Str("camera_type_filter".into())),
+                ("key", Arg::Str("camera_type".into())),
+                ("lst", Arg::List(vec![Arg::Str("perspective".into()), Arg::Int(3)])),
+            ]),
+        )
+        .unwrap();
+        assert_eq!(f.to_string(), "value_in_list_filter:camera_type_filter");
+        assert_eq!(
+            f.function,
+            FilterFn::ValueInList {
+                key: Column::CameraType,
+                list: vec![Scalar::Str("perspective".into()), Scalar::Num(3.0)],
+                exclude: false
+            }
+        );
+        for (function, a, key, needle) in [
+            ("angle_discrip_filter", args(&[("thresh", Arg::Str("20".into()))]), Some("thresh"), "expected a number"),
+            ("angle_discrip_filter", args(&[]), None, "missing `thresh`"),
+            ("date_filter", args(&[("from_year", Arg::Float(2017.5))]), Some("from_year"), "not a year"),
+            ("value_missing_filter", args(&[("keys", Arg::List(vec![Arg::Str("colour".into())]))]), Some("keys"), "unknown column"),
+            ("loc_discrip_filter", args(&[("thresh", Arg::Int(3)), ("less", Arg::Bool(true))]), Some("less"), "unexpected argument `less`"),
+            ("value_in_list_filter", args(&[("key", Arg::Str("model".into())), ("lst", Arg::Other("a mapping"))]), Some("lst"), "is a mapping"),
+            ("sequence_sparsity_filter", args(&[]), None, "stub"),
+            ("no_such_filter", args(&[]), None, "unknown filter function"),
+        ] {
+            let e = Filter::from_call(function, &a).unwrap_err();
+            assert_eq!(e.key.as_deref(), key, "{function}: {e}");
+            assert!(e.message.contains(needle), "{function}: {e}");
+        }
     }
 
     #[test]

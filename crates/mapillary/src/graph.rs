@@ -10,7 +10,7 @@
 //! whether to retry ([`ErrorClass::Retryable`]: `is_transient`, HTTP 429,
 //! 5xx) or give up ([`ErrorClass::Permanent`]: a bad token, a missing or
 //! private image, a bad request). MIA retried nothing on the Graph API and
-//! retried bad tokens on tiles (weaknesses §6.13, §6.14).
+//! retried bad tokens on tiles.
 
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value as Json};
@@ -19,7 +19,7 @@ use crate::request::{
     check_id, graph_request, path_with_query, Endpoints, Request, RequestError, Token,
 };
 use crate::tiles::Bbox;
-use crate::time::iso8601_utc;
+use mapit_core::time::iso8601_utc;
 
 /// A field of the image entity (the documented list plus what MIA asks for).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -1,5 +1,5 @@
 //! Sequences and MIA's "4 m" keyframe thinning, decided from metadata alone
-//! (before any pixel download, MIA weakness §6.22).
+//! (before any pixel download).
 //!
 //! [`group_by_sequence`] groups filtered images by their `sequence` in
 //! sequence-id order (pandas `groupby`), each group stably sorted by
@@ -22,7 +22,7 @@ pub enum Metric {
     /// 3-D Euclidean, MIA's choice (includes SfM altitude noise and the
     /// curvature drop of the topocentric `up`).
     Euclidean3d,
-    /// East/north only: what MIA probably intended (§6.6).
+    /// East/north only: what MIA probably intended.
     Horizontal,
 }
 
@@ -61,7 +61,7 @@ impl KeyframeOptions {
 impl Default for KeyframeOptions {
     /// MIA's 4 m and 3-D metric, but **deviating** on NaN: a position with a
     /// missing altitude is skipped instead of silently ending selection for
-    /// the whole sequence (§6.5).
+    /// the whole sequence.
     fn default() -> Self {
         KeyframeOptions {
             nan: NanPolicy::Skip,
@@ -166,7 +166,7 @@ mod tests {
     #[test]
     fn spec_vectors() {
         let mia = KeyframeOptions::mia();
-        // §7
+        // MIA's own result.
         assert_eq!(
             select_keyframes(&line(&[0.0, 1.5, 3.0, 4.5, 6.0, 9.0, 9.5, 14.0]), &mia),
             [0, 3, 5, 7]

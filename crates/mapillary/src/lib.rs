@@ -20,8 +20,9 @@
 //!    [`graph::sequence_image_ids_request`]); [`graph::parse_image`] gives an
 //!    [`graph::ImageEntity`], and a failure is a [`graph::ApiError`] that says
 //!    whether to retry.
-//! 4. **Filters** — [`filters::Pipeline::from_yaml`] reads MIA's filter
-//!    files; [`filters::Pipeline::apply`] keeps the usable images and
+//! 4. **Filters** — [`filters::Filter::from_call`] builds MIA's filters from
+//!    a pipeline file's function names and keyword arguments (the engine
+//!    reads the YAML); [`filters::Pipeline::apply`] keeps the usable images and
 //!    reports the yield of each stage. It also runs on tile points, to drop
 //!    old or panoramic images before any metadata request.
 //! 5. **Keyframes** — [`keyframes::group_by_sequence`],
@@ -37,7 +38,7 @@
 //! only in the `Authorization` header, redacted in every `Debug`/`Display`.
 //!
 //! ```
-//! use mapit_mapillary::{filters::Pipeline, graph, request::{self, Endpoints, Token}, tiles};
+//! use mapit_mapillary::{filters::{Arg, Filter, Pipeline}, graph, request::{self, Endpoints, Token}, tiles};
 //!
 //! let token = Token::new("MLY|123|abc").unwrap();
 //! let bbox = tiles::Bbox::parse("-79.9102,40.4277,-79.9011,40.4343").unwrap();
@@ -48,10 +49,11 @@
 //!
 //! let body = br#"{"id":"1","captured_at":1625000000000,"camera_type":"perspective"}"#;
 //! let image = graph::parse_image(200, body, Some("1")).unwrap();
-//! let recent = Pipeline::from_yaml(
-//!     "filter_pipeline:\n  name: recent\n  filters:\n    - date_filter:\n        from_year: 2017\n",
-//! )
-//! .unwrap();
+//! let recent = Pipeline {
+//!     name: "recent".into(),
+//!     sequential: true,
+//!     filters: vec![Filter::from_call("date_filter", &[("from_year".into(), Arg::Int(2017))]).unwrap()],
+//! };
 //! let (kept, report) = recent.apply(&[image]);
 //! assert_eq!((kept, report.kept), (vec![0], 1));
 //! ```
@@ -60,11 +62,8 @@
 pub mod camera;
 pub mod filters;
 pub mod graph;
-pub mod jpeg;
 pub mod keyframes;
 pub mod mvt;
 pub mod projection;
 pub mod request;
 pub mod tiles;
-pub mod time;
-pub mod yaml;

@@ -166,7 +166,7 @@ mod tests {
 
     #[test]
     fn spec_vectors_frick_park() {
-        // §7: centre (40.431, −79.90565), alt 0, 50 km bounds.
+        // MIA's own result: centre (40.431, −79.90565), alt 0, 50 km bounds.
         let p = Projection::mia(40.431, -79.90565);
         let b = p.bounds().unwrap();
         let want = [

@@ -2,8 +2,8 @@
 //! I/O layer sends, the service [`Endpoints`], and the coverage-tile request.
 //!
 //! The token travels **only** in the `Authorization: OAuth <token>` header,
-//! never in a URL, so URLs can be logged, cached and shown (MIA weakness
-//! §6.26 put it in every URL and logged it). [`Token`]'s `Debug`/`Display`
+//! never in a URL, so URLs can be logged, cached and shown (MIA put it in
+//! every URL and logged it). [`Token`]'s `Debug`/`Display`
 //! and [`Request`]'s `Debug` redact it.
 
 use std::fmt;
@@ -218,21 +218,7 @@ pub(crate) fn check_id(what: &'static str, id: &str) -> Result<(), RequestError>
     }
 }
 
-/// Percent-encodes a query value, keeping RFC 3986 unreserved characters and
-/// `,` and `:` (legal in a query, and what the API's own examples show).
-/// Public so that other clients (the browser app's Nominatim search) encode
-/// their queries the same way.
-pub fn encode_query_value(v: &str) -> String {
-    let mut out = String::with_capacity(v.len());
-    for b in v.bytes() {
-        if b.is_ascii_alphanumeric() || b"-_.~,:".contains(&b) {
-            out.push(b as char);
-        } else {
-            out.push_str(&format!("%{b:02X}"));
-        }
-    }
-    out
-}
+use mapit_core::url::encode_query_value;
 
 /// Builds `path?k=v&…` from pairs whose values are encoded here.
 pub(crate) fn path_with_query(path: &str, params: &[(&str, String)]) -> String {
@@ -332,7 +318,7 @@ mod tests {
 
     #[test]
     fn tile_url_matches_the_spec() {
-        // §7: https://tiles.mapillary.com/maps/vtp/mly1_public/2/14/4555/6176 (+ token, here a header).
+        // MIA's own result: https://tiles.mapillary.com/maps/vtp/mly1_public/2/14/4555/6176 (+ token, here a header).
         let t = Token::new(TOK).unwrap();
         let r = coverage_tile(
             &Endpoints::default(),
@@ -375,9 +361,7 @@ mod tests {
     }
 
     #[test]
-    fn query_encoding() {
-        assert_eq!(encode_query_value("a,b:c"), "a,b:c");
-        assert_eq!(encode_query_value("a b&c=d/é"), "a%20b%26c%3Dd%2F%C3%A9");
+    fn ids_are_checked() {
         assert!(check_id("image id", "123").is_ok());
         assert!(check_id("image id", "QztYSJSr-EanBuImZ1ClSw").is_ok());
         assert!(check_id("image id", "../x").is_err());

@@ -5,7 +5,7 @@
 //! of `mercantile.tiles(w, s, e, n, zooms=14)`, including its antimeridian
 //! split, its clamping to ±85.051129° and its `1e-11` corner nudges). For a
 //! city outline it is better to fetch only the tiles that the outline itself
-//! touches ([`tiles_in_polygons`], MIA weakness §6.2/§6.25) and to clip the
+//! touches ([`tiles_in_polygons`]) and to clip the
 //! points to it ([`Polygon::contains`], shapely's strict `contains_xy`).
 //!
 //! Coordinates are `[lon, lat]` degrees (GeoJSON order). Polygon edges are
@@ -130,6 +130,16 @@ impl Bbox {
             )));
         }
         Ok(b)
+    }
+
+    /// The box reaching `half_m` metres north, south, east and west of a
+    /// point (1° of latitude taken as 111.32 km; longitude scaled by the
+    /// point's latitude, kept finite near the poles). Enough for search
+    /// boxes and MIA's `custom_size` squares, not for geodesy.
+    pub fn around(lat: f64, lon: f64, half_m: f64) -> Result<Self, TileError> {
+        let dlat = half_m / 111_320.0;
+        let dlon = half_m / (111_320.0 * lat.to_radians().cos().max(0.01));
+        Bbox::new(lon - dlon, lat - dlat, lon + dlon, lat + dlat)
     }
 
     /// Parses MIA's `custom_bbox` string `"W,S,E,N"` (spaces allowed).
@@ -294,16 +304,33 @@ fn tile_range(w: f64, s: f64, e: f64, n: f64, z: u8) -> Result<(u32, u32, u32, u
 
 /// A polygon in `[lon, lat]` degrees: ring 0 is the exterior, the others are
 /// holes. Rings may or may not repeat their first vertex at the end.
+///
+/// The geometric predicates are the `geo` crate's (robust orientation tests,
+/// DE-9IM semantics as shapely's); the rings are kept as given for
+/// validation and for the tile scan.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Polygon {
-    /// Exterior ring first, then holes.
-    pub rings: Vec<Vec<[f64; 2]>>,
+    rings: Vec<Vec<[f64; 2]>>,
+    shape: geo::Polygon<f64>,
 }
 
 impl Polygon {
     /// A polygon from its rings.
     pub fn new(rings: Vec<Vec<[f64; 2]>>) -> Self {
-        Polygon { rings }
+        let ring = |r: &Vec<[f64; 2]>| {
+            geo::LineString::from(r.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>())
+        };
+        let exterior = rings.first().map(ring).unwrap_or_else(|| geo::LineString(Vec::new()));
+        let holes = rings.iter().skip(1).map(ring).collect();
+        Polygon {
+            shape: geo::Polygon::new(exterior, holes),
+            rings,
+        }
+    }
+
+    /// Exterior ring first, then holes, as given.
+    pub fn rings(&self) -> &[Vec<[f64; 2]>] {
+        &self.rings
     }
 
     /// The polygons of a GeoJSON `Polygon` or `MultiPolygon` geometry, or of
@@ -345,41 +372,22 @@ impl Polygon {
 
     /// The bounding box of the exterior ring.
     pub fn bbox(&self) -> Option<Bbox> {
-        let ring = self.rings.first()?;
-        let mut b = Bbox {
-            west: f64::INFINITY,
-            south: f64::INFINITY,
-            east: f64::NEG_INFINITY,
-            north: f64::NEG_INFINITY,
-        };
-        for p in ring {
-            b.west = b.west.min(p[0]);
-            b.east = b.east.max(p[0]);
-            b.south = b.south.min(p[1]);
-            b.north = b.north.max(p[1]);
-        }
-        b.west.is_finite().then_some(b)
+        use geo::BoundingRect;
+        let r = self.shape.exterior().bounding_rect()?;
+        Some(Bbox {
+            west: r.min().x,
+            south: r.min().y,
+            east: r.max().x,
+            north: r.max().y,
+        })
     }
 
     /// Whether `(lon, lat)` lies strictly inside the polygon: inside the
     /// exterior, outside every hole, and on no edge (shapely's `contains_xy`,
     /// which MIA's `in_shape_filter` uses).
     pub fn contains(&self, lon: f64, lat: f64) -> bool {
-        let mut inside = false;
-        for ring in &self.rings {
-            for (a, b) in edges(ring) {
-                if on_segment(a, b, lon, lat) {
-                    return false;
-                }
-                if (a[1] > lat) != (b[1] > lat) {
-                    let x = a[0] + (lat - a[1]) * (b[0] - a[0]) / (b[1] - a[1]);
-                    if lon < x {
-                        inside = !inside;
-                    }
-                }
-            }
-        }
-        inside
+        use geo::Contains;
+        self.shape.contains(&geo::Point::new(lon, lat))
     }
 
     fn validate(&self, index: usize) -> Result<(), TileError> {
@@ -437,7 +445,7 @@ fn polygon_from_json(v: &Json) -> Result<Polygon, TileError> {
         }
         out.push(r);
     }
-    Ok(Polygon { rings: out })
+    Ok(Polygon::new(out))
 }
 
 /// The closed edges of a ring (the closing edge is added when missing).
@@ -450,42 +458,11 @@ fn edges(ring: &[[f64; 2]]) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + '_ {
     })
 }
 
-fn on_segment(a: [f64; 2], b: [f64; 2], x: f64, y: f64) -> bool {
-    let cross = (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0]);
-    cross == 0.0
-        && x >= a[0].min(b[0])
-        && x <= a[0].max(b[0])
-        && y >= a[1].min(b[1])
-        && y <= a[1].max(b[1])
-}
-
-/// Whether segment `a→b` meets the closed box (Liang–Barsky clipping).
+/// Whether segment `a→b` meets the closed box.
 fn segment_meets_box(a: [f64; 2], b: [f64; 2], r: &Bbox) -> bool {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for (p, q) in [
-        (-dx, a[0] - r.west),
-        (dx, r.east - a[0]),
-        (-dy, a[1] - r.south),
-        (dy, r.north - a[1]),
-    ] {
-        if p == 0.0 {
-            if q < 0.0 {
-                return false;
-            }
-        } else {
-            let t = q / p;
-            if p < 0.0 {
-                t0 = t0.max(t);
-            } else {
-                t1 = t1.min(t);
-            }
-            if t0 > t1 {
-                return false;
-            }
-        }
-    }
-    true
+    use geo::Intersects;
+    let rect = geo::Rect::new((r.west, r.south), (r.east, r.north));
+    geo::Line::new((a[0], a[1]), (b[0], b[1])).intersects(&rect)
 }
 
 /// The tiles at zoom `z` whose closed bounds intersect any of `polygons`
@@ -498,8 +475,8 @@ fn segment_meets_box(a: [f64; 2], b: [f64; 2], r: &Bbox) -> bool {
 /// a corner are included: they can hold no point strictly inside it, but the
 /// superset is safe and matches shapely's `box.intersects(polygon)`.
 ///
-/// This fixes MIA weaknesses §6.2 (a MultiPolygon used only its first
-/// polygon's bbox) and §6.25 (tiles wholly outside the shape were fetched).
+/// This fixes two MIA weaknesses: a MultiPolygon used only its first
+/// polygon's bbox, and tiles wholly outside the shape were fetched.
 pub fn tiles_in_polygons(polygons: &[Polygon], z: u8) -> Result<Vec<Tile>, TileError> {
     check_zoom(z)?;
     let mut out: Vec<Tile> = Vec::new();
@@ -585,7 +562,7 @@ mod tests {
 
     #[test]
     fn frick_park_vector() {
-        // §7: Frick Park custom_bbox → (4555, 6176), (4555, 6177).
+        // MIA's own result: Frick Park custom_bbox → (4555, 6176), (4555, 6177).
         let b = Bbox::parse("-79.9102,40.4277,-79.9011,40.4343").unwrap();
         let t = tiles_in_bbox(&b, COVERAGE_ZOOM).unwrap();
         assert_eq!(
@@ -612,7 +589,7 @@ mod tests {
 
     #[test]
     fn ely_vector() {
-        // §7: Ely → 190 tiles, x 2953..=2971 × y 6248..=6257, x-major.
+        // MIA's own result: Ely → 190 tiles, x 2953..=2971 × y 6248..=6257, x-major.
         let b = Bbox::parse("-115.1024,39.0709,-114.7045,39.2321").unwrap();
         let t = tiles_in_bbox(&b, 14).unwrap();
         assert_eq!(t.len(), 190);
@@ -679,7 +656,7 @@ mod tests {
             Tile { x: 3, y: 2, z: 2 }
         );
         // tile(-79.90502, 40.43001, 14) = (4555, 6177): 23 m south of the
-        // 6176/6177 edge (the spec's §5 example files it under y6176, which
+        // 6176/6177 edge (MIA's sample data files it under y6176, which
         // only a tile buffer explains).
         assert_eq!(
             Tile::containing(-79.90502, 40.43001, 14).unwrap(),

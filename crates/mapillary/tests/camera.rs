@@ -15,9 +15,7 @@ use mapit_mapillary::projection::Projection;
 use serde_json::Value;
 
 fn fixtures() -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures");
-    assert!(d.is_dir(), "fixtures missing at {}", d.display());
-    d
+    mapit_fixtures::dir()
 }
 
 #[test]

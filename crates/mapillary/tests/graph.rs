@@ -9,9 +9,7 @@ use mapit_mapillary::graph::{
 };
 
 fn dir() -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures/mapillary");
-    assert!(d.is_dir(), "fixtures missing at {}", d.display());
-    d
+    mapit_fixtures::path("mapillary")
 }
 
 fn read(rel: &str) -> Vec<u8> {
@@ -165,7 +163,7 @@ fn recorded_errors_are_classified() {
     assert_eq!(e.kind, ErrorKind::InvalidToken);
     assert_eq!(e.class(), ErrorClass::Permanent);
     assert_eq!(e.error_type.as_deref(), Some("MLYApiException"));
-    // The error body quoted in the spec (§1.9, OrienterNet issue #64).
+    // The error body Mapillary returns for a deleted image (OrienterNet issue #64).
     let gone = br#"{"error":{"message":"Unsupported get request. Object with ID '1573320226205115' does not exist, cannot be loaded due to missing permissions, or does not support this operation","type":"MLYApiException","code":100,"error_subcode":33,"fbtrace_id":"x"}}"#;
     let e = parse_image(400, gone, Some("1573320226205115")).unwrap_err();
     assert_eq!((e.kind, e.error_subcode), (ErrorKind::NotFound, Some(33)));

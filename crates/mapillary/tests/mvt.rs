@@ -16,10 +16,7 @@ use mapit_mapillary::mvt::{
 use mapit_mapillary::tiles::Tile;
 
 fn tiles_dir() -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/fixtures/mapillary/tiles/mly1_public/2/14");
-    assert!(d.is_dir(), "fixtures missing at {}", d.display());
-    d
+    mapit_fixtures::path("mapillary/tiles/mly1_public/2/14")
 }
 
 fn fixture(x: u32, y: u32) -> Vec<u8> {

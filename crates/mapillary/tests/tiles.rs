@@ -129,7 +129,7 @@ fn thin_diagonal_polygon_takes_few_of_its_bbox_tiles() {
 
 #[test]
 fn multipolygon_uses_every_part() {
-    // MIA used only the first polygon's bbox (§6.2); both parts count here.
+    // MIA used only the first polygon's bbox; both parts count here.
     let p = polys(
         json!({"type":"FeatureCollection","features":[{"type":"Feature","properties":{},
         "geometry":{"type":"MultiPolygon","coordinates":[

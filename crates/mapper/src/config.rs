@@ -385,7 +385,7 @@ mod tests {
         assert_eq!(params, 90_058_278 + 4_480);
     }
 
-    /// A ViT-S/14 retrain (spec §6): 384-wide, 6 heads, projection 384→128.
+    /// A ViT-S/14 retrain: 384-wide, 6 heads, projection 384→128.
     #[test]
     fn vit_s_is_derived_from_shapes() {
         let mut c = MapperConfig::vit_b14();

@@ -52,7 +52,8 @@ pub mod weights;
 #[cfg(feature = "wgpu")]
 #[path = "gpu/mod.rs"]
 pub mod wgpu;
-pub mod zip;
+/// The ZIP reader, shared with `.npz` reading; it lives in `mapit-core`.
+pub use mapit_core::zip;
 
 pub use config::{BevConfig, DecoderConfig, MapperConfig, VitConfig};
 pub use cpu::{CpuBackend, ForwardError, Prediction};

@@ -1,6 +1,6 @@
 //! From a decoded photo to the padded square image the network sees.
 //!
-//! This is MIA's evaluation pipeline (spec §1A): gravity alignment by a
+//! This is MIA's evaluation pipeline: gravity alignment by a
 //! homography, an antialiased resize to `target_size` on the long side, and
 //! zero padding at the bottom/right to a square. The per-pixel `valid` mask
 //! records which pixels came from the photo. Steps that happen inside the
@@ -331,7 +331,7 @@ mod tests {
 
     #[test]
     fn camera_scale_about_pixel_corner() {
-        // Spec §1C: f = 400 at 512 → 28.125 and c = 256 → 17.535 at 36/512.
+        // f = 400 at 512 → 28.125 and c = 256 → 17.535 at 36/512.
         let c = ModelCamera {
             width: 512,
             height: 512,

@@ -45,6 +45,7 @@ pub mod error;
 mod json;
 pub mod model;
 pub mod multipolygon;
+pub mod nominatim;
 pub mod overpass;
 mod pbf;
 pub mod tags;

@@ -12,29 +12,7 @@ use std::hash::{BuildHasherDefault, Hasher};
 
 use crate::tags::Tags;
 
-/// A WGS84 position in degrees.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct LatLon {
-    /// Latitude in degrees, −90..=90.
-    pub lat: f64,
-    /// Longitude in degrees, −180..=180.
-    pub lon: f64,
-}
-
-impl LatLon {
-    /// A position from latitude and longitude in degrees.
-    pub const fn new(lat: f64, lon: f64) -> Self {
-        LatLon { lat, lon }
-    }
-
-    /// Whether both components are finite and inside the WGS84 range.
-    pub fn is_valid(&self) -> bool {
-        self.lat.is_finite()
-            && self.lon.is_finite()
-            && (-90.0..=90.0).contains(&self.lat)
-            && (-180.0..=180.0).contains(&self.lon)
-    }
-}
+pub use mapit_core::LatLon;
 
 /// Node ids at or below this value are synthetic: the readers invent them for
 /// way geometry that came without node ids (Overpass `out geom` relation

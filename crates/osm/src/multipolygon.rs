@@ -146,7 +146,7 @@ fn same(a: (i64, LatLon), b: (i64, LatLon)) -> bool {
     same_vertex(a.0, a.1, b.0, b.1)
 }
 
-/// How two open chains `a` and `b` meet (spec §4 glue, four cases).
+/// How two open chains `a` and `b` meet (the four glue cases).
 #[derive(Clone, Copy)]
 enum Join {
     /// `a0 == b0`: reverse(b[1:]) + a

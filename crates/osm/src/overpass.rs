@@ -20,15 +20,7 @@ pub fn bbox_query(south: f64, west: f64, north: f64, east: f64) -> String {
 /// The `application/x-www-form-urlencoded` body `data=<query>` for
 /// `POST <overpass>/interpreter`.
 pub fn form_body(query: &str) -> String {
-    let mut out = String::from("data=");
-    for b in query.bytes() {
-        if b.is_ascii_alphanumeric() || b"-_.~".contains(&b) {
-            out.push(b as char);
-        } else {
-            out.push_str(&format!("%{b:02X}"));
-        }
-    }
-    out
+    format!("data={}", mapit_core::url::encode_form_value(query))
 }
 
 #[cfg(test)]

@@ -1,4 +1,4 @@
-//! Multipolygon glue (spec §4): the four join orientations, inner rings,
+//! Multipolygon glue: the four join orientations, inner rings,
 //! missing and ignored members, synthetic-id geometry, and real relations.
 
 mod common;

@@ -6,7 +6,7 @@
 
 use mapit_core::BevClass;
 
-use crate::pages::split_color;
+use crate::splits::split_color;
 
 /// The vendored MapLibre GL JS version (see `static/vendor/maplibre-gl/README.md`).
 pub const MAPLIBRE_VERSION: &str = "5.24.1";

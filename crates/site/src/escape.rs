@@ -85,15 +85,7 @@ pub fn url_component(s: &str) -> Cow<'_, str> {
     if s.bytes().all(unreserved) {
         return Cow::Borrowed(s);
     }
-    let mut out = String::with_capacity(s.len() * 3);
-    for b in s.bytes() {
-        if unreserved(b) {
-            out.push(b as char);
-        } else {
-            let _ = write!(out, "%{b:02X}");
-        }
-    }
-    Cow::Owned(out)
+    Cow::Owned(mapit_core::url::encode_form_value(s))
 }
 
 #[cfg(test)]

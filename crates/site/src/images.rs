@@ -67,7 +67,7 @@ pub const MAX_SIDE: usize = 8192;
 pub fn decode_jpeg(bytes: &[u8]) -> Result<Rgb8, SiteError> {
     // MIA's photos are at most 2048 px; a header claiming more than
     // MAX_SIDE is refused before gigabytes are allocated for it.
-    let img = mapit_mapillary::jpeg::decode_rgb(bytes, MAX_SIDE as u32)
+    let img = mapit_photo::decode_rgb(bytes, MAX_SIDE as u32)
         .map_err(|e| SiteError::JpegDecode(e.to_string()))?;
     Rgb8::new(img.width as usize, img.height as usize, img.data)
 }
@@ -329,12 +329,9 @@ mod tests {
 
     #[test]
     fn thumbnails_of_a_real_photo() {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/fixtures/images/lund/01.jpg"
-        );
-        let Ok(jpeg) = std::fs::read(path) else {
-            panic!("fixture {path} not found");
+        let path = mapit_fixtures::path("images/lund/01.jpg");
+        let Ok(jpeg) = std::fs::read(&path) else {
+            panic!("fixture {} not readable", path.display());
         };
         let set = photo_and_thumbnail(&jpeg).unwrap();
         assert_eq!(set.original, (1024, 768));

@@ -10,18 +10,26 @@
 //!
 //! What goes where:
 //!
-//! - [`dataset`]: MIA's dataset files (bytes of `dump.json`, the split file,
-//!   the metadata Parquet, the `.npy` masks) into [`dataset::Sample`]s;
+//! - [`dataset`]: a [`dataset::Sample`] as the pages show it, from the
+//!   types `mapit-dataset` reads MIA's files into;
 //! - [`images`]: thumbnails (JPEG decode, area-average downscale, JPEG
 //!   encode) and mask pictures in the one palette ([`mapit_core::BevClass::color`]);
-//! - [`pages`]: the HTML pages (overview, map, galleries, one per sample),
-//!   their shared layout, footer and Content-Security-Policy;
+//! - [`pages`]: the four kinds of HTML page (overview, map, galleries, one
+//!   per sample), each a body inside the shared [`layout`] (head with the
+//!   Content-Security-Policy of [`config`], navigation, footer with the
+//!   attribution); [`charts`] draws the overview's [`summary`];
+//! - [`urls`]: where every page and picture lives, and the links between
+//!   them (all relative); [`splits`]: the splits' order and colours;
 //! - [`svg`]: bar charts and the position plot, as SVG text;
 //! - [`mapdata`]: the per-place point files the map script reads;
 //! - [`assets`]: the stylesheet, the map script and the vendored MapLibre
 //!   GL JS, embedded so the binary alone can build a site;
 //! - [`paginate`], [`escape`]: the arithmetic and the escaping everything
 //!   above relies on.
+//!
+//! Dependencies run one way, top to bottom: `pages`; `charts`; `layout`;
+//! `summary`, `urls`, `assets`; `config`, `splits`; `dataset`, `escape`,
+//! `paginate`, `svg`. No module uses one above it.
 //!
 //! Output layout, relative to the site root (every name from the data
 //! passes through [`escape::slug`]):
@@ -34,19 +42,26 @@
 //! img/<place>/<id>.{thumb.jpg,photo.jpg,mask.png,preview.png,vis.png}
 //! data/points-<place>.js, data/plot-<place>.svg
 //! assets/site.css, assets/map.js, assets/vendor/maplibre-gl/…
+//! app/…                               the browser app, where `mapit site --app` copies it in
 //! ```
 #![warn(missing_docs)]
 
 pub mod assets;
+pub mod charts;
+pub mod config;
 pub mod dataset;
 pub mod escape;
 pub mod images;
+pub mod layout;
 pub mod mapdata;
 pub mod pages;
 pub mod paginate;
+pub mod splits;
+pub mod summary;
 pub mod svg;
+pub mod urls;
 
-pub use pages::{SiteConfig, TileSource, APP_URL_TEMPLATE};
+pub use config::{SiteConfig, TileSource};
 
 /// What can go wrong turning a dataset's bytes into a site. None of these
 /// names a file: the caller knows which file it passed in and says so.
@@ -72,18 +87,7 @@ pub enum SiteError {
     /// The PNG encoder failed.
     #[error("PNG encoding failed: {0}")]
     PngEncode(String),
-    /// A JSON file that does not parse, or does not have the expected shape.
-    #[error("{what}: {message}")]
-    Json {
-        /// Which kind of file (`dump.json`, `split file`).
-        what: &'static str,
-        /// What is wrong.
-        message: String,
-    },
-    /// A `.npy` mask that does not decode or has the wrong dtype or shape.
+    /// A mask of the wrong size for its picture.
     #[error("mask: {0}")]
     Mask(String),
-    /// A Parquet file that does not read.
-    #[error("metadata table: {0}")]
-    Table(#[from] mapit_table::TableError),
 }

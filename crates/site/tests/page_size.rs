@@ -8,9 +8,10 @@ use mapit_site::dataset::{Camera, Metadata, Sample, View};
 use mapit_site::images::THUMB_MAX_BYTES;
 use mapit_site::pages::{
     gallery_page, map_page, overview_page, sample_page, GalleryItem, GalleryRef, MapPlace,
-    PlaceSummary, SampleNav, Summary,
+    SampleNav,
 };
 use mapit_site::paginate::{Pagination, DEFAULT_PER_PAGE, NAV_RADIUS};
+use mapit_site::summary::{PlaceSummary, Summary};
 use mapit_site::SiteConfig;
 use mapit_stats::classes::MapperWeights;
 use mapit_stats::histogram::Histogram;
@@ -72,7 +73,11 @@ fn gallery_pages_of_a_million_pairs() {
 
 #[test]
 fn overview_sample_and_map_pages_of_a_huge_dataset() {
-    let cfg = SiteConfig::default();
+    // With the app link, the longer sample page.
+    let cfg = SiteConfig {
+        app_url: Some(mapit_site::urls::APP_URL_IN_SITE.into()),
+        ..SiteConfig::default()
+    };
     // 100 places × 4 splits sharing a million pairs.
     let galleries: Vec<GalleryRef> = (0..100)
         .flat_map(|i| {

@@ -1,11 +1,10 @@
 //! Just enough HTTP/1.1 for a test server: requests with keep-alive,
-//! query strings, `Content-Length` bodies; responses with faults applied.
+//! query strings, `Content-Length` bodies, and the bytes of responses. The
+//! wire format only; what to answer is `routes`, and the connection loop
+//! that applies faults is `server`.
 
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::TcpStream;
-use std::time::Duration;
+use std::io::{BufRead, Read, Write};
 
-use crate::{routes, Fault, State};
 
 /// A parsed request.
 pub(crate) struct Request {
@@ -55,7 +54,7 @@ impl Response {
     }
 }
 
-fn reason(status: u16) -> &'static str {
+pub(crate) fn reason(status: u16) -> &'static str {
     match status {
         200 => "OK",
         400 => "Bad Request",
@@ -102,7 +101,9 @@ pub(crate) fn parse_query(q: &str) -> Vec<(String, String)> {
         .collect()
 }
 
-fn read_request(reader: &mut BufReader<TcpStream>) -> Option<Request> {
+/// Reads the next request; `None` at the end of the stream or on a request
+/// that is not HTTP/1.1 enough to answer.
+pub(crate) fn read_request(reader: &mut impl BufRead) -> Option<Request> {
     let mut line = String::new();
     if reader.read_line(&mut line).ok()? == 0 {
         return None;
@@ -129,8 +130,16 @@ fn read_request(reader: &mut BufReader<TcpStream>) -> Option<Request> {
         .find(|(k, _)| k.eq_ignore_ascii_case("content-length"))
         .and_then(|(_, v)| v.parse().ok())
         .unwrap_or(0);
-    let mut body = vec![0; len.min(16 << 20)];
-    reader.read_exact(&mut body).ok()?;
+    // The body grows with what arrives, so a Content-Length the stream does
+    // not back costs nothing.
+    let mut body = Vec::new();
+    reader
+        .take(len.min(16 << 20) as u64)
+        .read_to_end(&mut body)
+        .ok()?;
+    if body.len() != len {
+        return None;
+    }
     let (path, query) = target.split_once('?').unwrap_or((&target, ""));
     Some(Request {
         method,
@@ -141,79 +150,13 @@ fn read_request(reader: &mut BufReader<TcpStream>) -> Option<Request> {
     })
 }
 
-/// Serves one connection until the client closes it or asks to.
-pub(crate) fn serve_connection(stream: TcpStream, state: &State) {
-    let _ = stream.set_read_timeout(Some(Duration::from_secs(30)));
-    let Ok(write_half) = stream.try_clone() else {
-        return;
-    };
-    let mut reader = BufReader::new(stream);
-    let mut out = write_half;
-    while let Some(req) = read_request(&mut reader) {
-        let close = req
-            .header("connection")
-            .is_some_and(|c| c.eq_ignore_ascii_case("close"));
-        if req.method == "OPTIONS" {
-            // A CORS preflight (the browser app sends `Authorization`, so
-            // every Graph and tile request has one). It is no request to
-            // the service: it neither counts nor consumes a fault.
-            if !write_preflight(&mut out, close) || close {
-                break;
-            }
-            continue;
-        }
-        let (service, response) = routes::handle(state, &req);
-        let fault = service.and_then(|s| {
-            *state.counts.lock().expect("counts").entry(s).or_default() += 1;
-            let mut faults = state.faults.lock().expect("faults");
-            let queue = faults.get_mut(&s)?;
-            (!queue.is_empty()).then(|| queue.remove(0))
-        });
-        let keep = match fault {
-            None => write_response(&mut out, &response, close),
-            Some(Fault::Slow(ms)) => {
-                std::thread::sleep(Duration::from_millis(ms));
-                write_response(&mut out, &response, close)
-            }
-            Some(Fault::RateLimited) => {
-                let body = state.data.rate_limit_body.clone();
-                write_response(&mut out, &Response::json(429, body), close)
-            }
-            Some(Fault::ServerError) => write_response(
-                &mut out,
-                &Response::text(500, "Internal Server Error"),
-                close,
-            ),
-            Some(Fault::Truncated) => {
-                // Promise at least one byte more than is sent, so even an
-                // empty answer arrives truncated.
-                let declared = response.body.len().max(1);
-                let head = format!(
-                    "HTTP/1.1 {} {}\r\nContent-Type: {}\r\nContent-Length: {}\r\n{CORS}Connection: close\r\n\r\n",
-                    response.status,
-                    reason(response.status),
-                    response.content_type,
-                    declared
-                );
-                let _ = out.write_all(head.as_bytes());
-                let _ = out.write_all(&response.body[..response.body.len() / 2]);
-                let _ = out.flush();
-                false
-            }
-        };
-        if !keep || close {
-            break;
-        }
-    }
-}
-
 /// The real services answer browsers from any origin (Mapillary's Graph
 /// API and tiles, Overpass, Nominatim all send `Access-Control-Allow-Origin:
 /// *`), so the stand-in does too: the browser app is tested against it from
 /// another origin, as it runs in production.
-const CORS: &str = "Access-Control-Allow-Origin: *\r\n";
+pub(crate) const CORS: &str = "Access-Control-Allow-Origin: *\r\n";
 
-fn write_preflight(out: &mut TcpStream, close: bool) -> bool {
+pub(crate) fn write_preflight(out: &mut impl Write, close: bool) -> bool {
     let head = format!(
         "HTTP/1.1 204 No Content\r\n{CORS}Access-Control-Allow-Methods: GET, POST, OPTIONS\r\n\
          Access-Control-Allow-Headers: Authorization, Content-Type\r\nAccess-Control-Max-Age: 600\r\n\
@@ -225,7 +168,7 @@ fn write_preflight(out: &mut TcpStream, close: bool) -> bool {
         .is_ok()
 }
 
-fn write_response(out: &mut TcpStream, r: &Response, close: bool) -> bool {
+pub(crate) fn write_response(out: &mut impl Write, r: &Response, close: bool) -> bool {
     let head = format!(
         "HTTP/1.1 {} {}\r\nContent-Type: {}\r\nContent-Length: {}\r\n{CORS}{}\r\n",
         r.status,
@@ -238,4 +181,18 @@ fn write_response(out: &mut TcpStream, r: &Response, close: bool) -> bool {
         .and_then(|_| out.write_all(&r.body))
         .and_then(|_| out.flush())
         .is_ok()
+}
+
+/// Parses every request in `bytes` as one connection would, returning how
+/// many were read. For the fuzzer: a hostile client must never make the
+/// parser panic, hang or allocate what the bytes do not back.
+#[doc(hidden)]
+pub fn parse_requests(bytes: &[u8]) -> usize {
+    let mut reader = std::io::BufReader::new(bytes);
+    let mut n = 0;
+    while let Some(req) = read_request(&mut reader) {
+        std::hint::black_box(&req.path);
+        n += 1;
+    }
+    n
 }

@@ -36,6 +36,7 @@
 mod http;
 mod osm_xml;
 mod routes;
+mod server;
 
 use std::collections::HashMap;
 use std::io;
@@ -47,6 +48,8 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 
 pub use routes::Service;
+#[doc(hidden)]
+pub use http::parse_requests;
 
 /// A fault to answer a request with instead of the real answer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -157,7 +160,7 @@ impl StandIn {
                 }
                 if let Ok(stream) = conn {
                     let st = st.clone();
-                    std::thread::spawn(move || http::serve_connection(stream, &st));
+                    std::thread::spawn(move || server::serve_connection(stream, &st));
                 }
             }
         });

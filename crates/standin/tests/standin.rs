@@ -10,9 +10,7 @@ use mapit_standin::{Fault, Options, Service, StandIn};
 const TOKEN: &str = "MLY|1234567890|abcdef";
 
 fn fixtures() -> PathBuf {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures");
-    assert!(p.is_dir(), "fixtures not found at {}", p.display());
-    p
+    mapit_fixtures::dir()
 }
 
 /// (status, body) of one request on a fresh connection.

@@ -7,7 +7,7 @@
 //! whose variants separate *your table is inconsistent*, *these bytes are
 //! broken* and *this is valid Parquet outside our subset*.
 
-use crate::table::DataType;
+use crate::data_type::DataType;
 
 /// Everything that can go wrong when building, accessing or decoding a table.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -60,8 +60,9 @@ pub enum TableError {
     #[error("truncated Parquet file: {0}")]
     Truncated(String),
 
-    /// The bytes are Parquet-shaped but inconsistent: bad Thrift, offsets out
-    /// of range, level or value counts that do not add up.
+    /// The bytes are Parquet-shaped but inconsistent: a bad footer, offsets
+    /// out of range, pages that do not decompress or decode, level or value
+    /// counts that do not add up.
     #[error("corrupt Parquet file: {0}")]
     Corrupt(String),
 
@@ -69,8 +70,27 @@ pub enum TableError {
     #[error("column {0:?} holds a value that is not valid UTF-8")]
     InvalidUtf8(String),
 
-    /// Valid Parquet that uses a feature outside this crate's subset
-    /// (compression, dictionary encoding, other types or nestings).
+    /// Valid Parquet outside what this crate reads: column types that do
+    /// not map onto [`DataType`] (timestamps, decimals, structs, lists of
+    /// anything but doubles…), codecs not built in (brotli, LZ4, LZO),
+    /// encryption.
     #[error("unsupported Parquet feature: {0}")]
     Unsupported(String),
+}
+
+impl TableError {
+    /// Sorts the `parquet` crate's errors into the variants above. Kept out
+    /// of the public API (no `From` impl) so that the `parquet` version is
+    /// not part of this crate's interface.
+    pub(crate) fn from_parquet(e: parquet::errors::ParquetError) -> TableError {
+        use parquet::errors::ParquetError as P;
+        match e {
+            P::NYI(m) => TableError::Unsupported(m),
+            P::EOF(m) => TableError::Truncated(m),
+            P::NeedMoreData(_) | P::NeedMoreDataRange(_) => {
+                TableError::Truncated(e.to_string())
+            }
+            other => TableError::Corrupt(other.to_string()),
+        }
+    }
 }

@@ -5,15 +5,9 @@ use std::path::PathBuf;
 
 use mapit_core::Pose;
 
-/// The shared fixtures folder (beside the repository).
+/// The repository's fixtures folder.
 pub fn fixtures() -> PathBuf {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures");
-    assert!(
-        p.is_dir(),
-        "fixtures not found at {} (the tests read ../shared/fixtures)",
-        p.display()
-    );
-    p
+    mapit_fixtures::dir()
 }
 
 pub fn load(rel: &str) -> mapit_osm::OsmData {

@@ -4,11 +4,9 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// The shared fixtures folder (beside the repository).
+/// The repository's fixtures folder.
 pub fn fixtures() -> PathBuf {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures");
-    assert!(p.is_dir(), "fixtures not found at {}", p.display());
-    p
+    mapit_fixtures::dir()
 }
 
 /// Runs the `mapit` binary built for these tests.

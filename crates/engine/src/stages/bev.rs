@@ -3,8 +3,7 @@
 //! MIA asked Overpass once per image (a 0.001°-rounded box, so the cache
 //! rarely hit), cached whatever started with `<?xml` — runtime-error
 //! answers included, which then failed forever — and used `/api/map`, whose
-//! relations lack members outside the box (§7.1, §7.6, §7.7 of the BEV
-//! spec). Here each z14 tile holding kept images is fetched once, with a
+//! relations lack members outside the box. Here each z14 tile holding kept images is fetched once, with a
 //! margin (`bev.margin_m`, default 120 m: the mask's 79 m half diagonal
 //! plus the widest stroke) so images near its edge see everything; by
 //! default through `/interpreter` with a query that completes every
@@ -23,6 +22,7 @@ use mapit_bev::{visibility_mask, BevRenderer, Scratch, Style};
 use mapit_core::mask::{MASK_SIZE, NUM_CLASSES};
 use mapit_core::npy::{self, Dtype};
 use mapit_core::{BevMask, Pose};
+use mapit_dataset::MaskKind;
 use mapit_mapillary::tiles::{Bbox, Tile, COVERAGE_ZOOM};
 
 use super::images::{load_views, ViewRecord};
@@ -149,8 +149,8 @@ fn render_one(
 pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<String, EngineError> {
     let views: Vec<ViewRecord> = load_views(dir, spec)?.into_values().flatten().collect();
     let style = load_style(&ctx.config.bev.style)?;
-    fsio::create_dir(&dir.path("semantic_masks"))?;
-    fsio::create_dir(&dir.path("flood_fill"))?;
+    fsio::create_dir(&dir.mask_dir(MaskKind::Semantic))?;
+    fsio::create_dir(&dir.mask_dir(MaskKind::Visibility))?;
     let mut by_tile: BTreeMap<Tile, Vec<&ViewRecord>> = BTreeMap::new();
     for v in &views {
         match Tile::containing(v.lon, v.lat, COVERAGE_ZOOM) {

@@ -4,12 +4,13 @@
 //! file). One stage is appended: `processing_fields_filter`, which drops
 //! the images that stages 5–6 cannot use (no SfM rotation, altitude,
 //! position or camera parameters) — in MIA one such image made its whole
-//! sequence fail (§2.4, §6.5). It shows as its own line in the table.
+//! sequence fail. It shows as its own line in the table.
 //!
 //! Outputs: `image_metadata_filtered.parquet` (even when empty, as MIA),
 //! `cache/filtered.json` (for the next stages), and the yield table
 //! printed and saved as `filter_report.txt` and `filter_report.json`.
 
+use mapit_dataset::TableFile;
 use mapit_mapillary::filters::{Filter, FilterFn};
 use mapit_mapillary::graph::ImageEntity;
 use serde_json::json;
@@ -58,14 +59,14 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<Str
         "stages": stages,
     });
     ctx.write(&dir.path("filter_report.txt"), text.as_bytes())?;
-    ctx.write(&dir.path("filter_report.json"), &to_json(&json_report))?;
+    ctx.write(&dir.path(mapit_dataset::layout::curate::FILTER_REPORT_FILE), &to_json(&json_report))?;
     ctx.write(&dir.cache("filtered.json"), &to_json(&filtered))?;
     let table = tables::image_metadata(&filtered, true).map_err(|e| EngineError::Data {
-        path: dir.path("image_metadata_filtered.parquet"),
+        path: dir.table(TableFile::ImageMetadataFiltered),
         message: e.to_string(),
     })?;
     ctx.write(
-        &dir.path("image_metadata_filtered.parquet"),
+        &dir.table(TableFile::ImageMetadataFiltered),
         &table.to_parquet(),
     )?;
     Ok(format!(

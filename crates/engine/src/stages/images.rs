@@ -8,22 +8,24 @@
 //! quality 95 and written atomically as `images/<id>_undistorted.jpg`,
 //! followed by the image's pose record (`cache/views/<id>.json`). The pair
 //! is "done" when both exist, so a killed run redoes at most the images in
-//! flight, and a truncated file can never pass for an image (§6.17).
+//! flight, and a truncated file can never pass for an image.
 //!
 //! An expired signed URL (HTTP 403) is refreshed once through the Graph API
-//! (§6.16). An image that cannot be had goes to `failed.jsonl` and, when
+//!. An image that cannot be had goes to `failed.jsonl` and, when
 //! the failure is permanent, out of the keyframe selection (stage 5 then
 //! picks the next image).
 //!
 //! `write_dump` assembles `dump.json` (OrienterNet's format, strict JSON:
-//! a missing altitude or compass is `null`, never a bare `NaN`, §6.8) and
+//! a missing altitude or compass is `null`, never a bare `NaN`) and
 //! `image_metadata_filtered_processed.parquet` from the records, and removes
 //! images that are no longer keyframes.
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use mapit_mapillary::camera::{undistort_and_scale, CameraModel, PinholeCamera, Pose, Rgb8Image};
+use mapit_dataset::{dump, layout, TableFile};
+use mapit_mapillary::camera::{undistort_and_scale, CameraModel, PinholeCamera, Pose};
 use mapit_mapillary::graph::{image_request, parse_image, ImageEntity, ImageField};
+use mapit_photo::Rgb8Image;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
@@ -85,7 +87,7 @@ fn classify_jpeg(r: &Response) -> Verdict {
 
 fn decode_jpeg(bytes: &[u8]) -> Result<Rgb8Image, String> {
     // Thumbnails are at most 2048 px; anything claiming more is refused.
-    mapit_mapillary::jpeg::decode_rgb(bytes, 8192).map_err(|e| e.to_string())
+    mapit_photo::decode_rgb(bytes, 8192).map_err(|e| e.to_string())
 }
 
 fn encode_jpeg(img: &Rgb8Image, quality: u8) -> Result<Vec<u8>, String> {
@@ -173,7 +175,7 @@ fn process(
     let (out, mut camera) = undistort_and_scale(&rgb, &model, ctx.config.images.max_size)
         .map_err(|err| fail(err.to_string()))?;
     let jpeg = encode_jpeg(&out, ctx.config.images.quality).map_err(fail)?;
-    let name = format!("{}_undistorted", e.id);
+    let name = layout::view_name(&e.id);
     camera.id = name.clone();
     let (lon, lat) = e
         .computed_geometry
@@ -310,7 +312,7 @@ pub(crate) fn write_dump(
     let kf = keyframes::load(dir, spec)?;
     let wanted: BTreeSet<&str> = kf.ids();
     for name in fsio::list_files(&dir.images())? {
-        let id = name.strip_suffix("_undistorted.jpg").unwrap_or(&name);
+        let id = layout::id_of_image_file(&name).unwrap_or(&name);
         if !wanted.contains(id) {
             fsio::remove_file(&dir.images().join(&name))?;
         }
@@ -329,26 +331,26 @@ pub(crate) fn write_dump(
         let mut cams = serde_json::Map::new();
         for (index, r) in records.iter().enumerate() {
             let mut v = r.view.clone();
-            v["index"] = json!(index);
+            v[dump::INDEX] = json!(index);
             let name = r.camera.id.clone();
             vs.insert(name.clone(), v);
             cams.insert(name, serde_json::to_value(&r.camera).unwrap_or(Value::Null));
             processed.insert(r.id.clone());
         }
-        dump.insert(seq.clone(), json!({"views": vs, "cameras": cams}));
+        dump.insert(seq.clone(), json!({dump::VIEWS: vs, dump::CAMERAS: cams}));
     }
-    ctx.write(&dir.path("dump.json"), &to_json(&Value::Object(dump)))?;
+    ctx.write(&dir.dump(), &to_json(&Value::Object(dump)))?;
     let filtered = load_filtered(dir, spec)?;
     let rows: Vec<ImageEntity> = filtered
         .into_iter()
         .filter(|e| processed.contains(&e.id))
         .collect();
     let table = tables::image_metadata(&rows, true).map_err(|e| EngineError::Data {
-        path: dir.path("image_metadata_filtered_processed.parquet"),
+        path: dir.table(TableFile::ImageMetadataFilteredProcessed),
         message: e.to_string(),
     })?;
     ctx.write(
-        &dir.path("image_metadata_filtered_processed.parquet"),
+        &dir.table(TableFile::ImageMetadataFilteredProcessed),
         &table.to_parquet(),
     )?;
     Ok(())

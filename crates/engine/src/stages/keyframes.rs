@@ -1,11 +1,11 @@
 //! Stage 5: MIA's 4 m keyframes, chosen from metadata before any download
-//! (MIA downloaded every image first and thinned afterwards, §6.22).
+//! (MIA downloaded every image first and thinned afterwards).
 //!
 //! Per sequence (sequence-id order, capture-time order inside), positions
 //! are the SfM centres in the place's topocentric frame, and a keyframe is
 //! taken each time the path since the last one reaches `min_dist_m`.
 //! Deviations: the step is horizontal by default (MIA's 3-D step counted
-//! SfM altitude noise, §6.6; `metric = "3d"` restores it); a position
+//! SfM altitude noise; `metric = "3d"` restores it); a position
 //! outside the 50 km frame drops that image (recorded in `failed.jsonl`),
 //! not its whole sequence; and images whose download failed for good are
 //! left out before selecting, so the next image takes their place instead
@@ -121,7 +121,7 @@ pub(crate) fn run(
         },
         sequences,
     };
-    ctx.write(&dir.path("keyframes.json"), &to_json(&k))?;
+    ctx.write(&dir.path(mapit_dataset::layout::curate::KEYFRAMES_FILE), &to_json(&k))?;
     let n: usize = k.sequences.values().map(Vec::len).sum();
     Ok(format!(
         "keyframes: {n} of {} images in {} sequences ({} m, {}), {} lost downloads skipped, {outside} outside the frame",
@@ -135,7 +135,7 @@ pub(crate) fn run(
 
 /// The stored keyframes.
 pub(crate) fn load(dir: &PlaceDir, spec: &PlaceSpec) -> Result<Keyframes, EngineError> {
-    let path = dir.path("keyframes.json");
+    let path = dir.path(mapit_dataset::layout::curate::KEYFRAMES_FILE);
     if !path.exists() {
         return Err(EngineError::Place {
             place: spec.name.clone(),

@@ -1,7 +1,7 @@
 //! Stage 3: Graph API metadata with MIA's 23 fields, batched.
 //!
 //! MIA asked for one entity per image point — millions of requests for a
-//! city (§6.21). Here the place is covered by **cells**: boxes searched with
+//! city. Here the place is covered by **cells**: boxes searched with
 //! the documented `GET /images?bbox=…&fields=…&limit=2000` (plus
 //! `start_captured_at` when the pipeline has a `date_filter`). A cell starts
 //! as the place's box, is split in four while it is larger than the API
@@ -23,13 +23,14 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use mapit_dataset::TableFile;
 use mapit_mapillary::filters::FilterFn;
 use mapit_mapillary::graph::{
     image_request, image_search_request, parse_image, parse_image_list, ImageEntity, ImageSearch,
     MIA_IMAGE_FIELDS,
 };
 use mapit_mapillary::tiles::Bbox;
-use mapit_mapillary::time::year_start_ms;
+use mapit_core::time::year_start_ms;
 
 use super::places::Boundary;
 use super::points::KeptPoint;
@@ -338,10 +339,10 @@ pub(crate) fn run(
         .collect();
     ctx.write(&dir.cache("entities.json"), &to_json(&entities))?;
     let table = tables::image_metadata(&entities, true).map_err(|e| EngineError::Data {
-        path: dir.path("image_metadata.parquet"),
+        path: dir.table(TableFile::ImageMetadata),
         message: e.to_string(),
     })?;
-    ctx.write(&dir.path("image_metadata.parquet"), &table.to_parquet())?;
+    ctx.write(&dir.table(TableFile::ImageMetadata), &table.to_parquet())?;
     Ok(format!(
         "metadata: {searched} search cells ({splits} split for being full), {} one by one, {fetched} fetched now, {failed} failed; {} images in the place (of {total} returned)",
         missing.len(),

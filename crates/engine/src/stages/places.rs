@@ -2,9 +2,9 @@
 //! `boundary_info.json` on every later run.
 //!
 //! MIA queried Nominatim on every run, so the projection origin (the bbox
-//! centre) and with it every `t_c2w` could move when OSM changed (§6.4);
+//! centre) and with it every `t_c2w` could move when OSM changed;
 //! it also crashed on an empty answer and sent no throttled, identifying
-//! requests (§6.15). Here the first run stores the answer and every later
+//! requests. Here the first run stores the answer and every later
 //! run reuses it — after checking that the config still asks for the same
 //! place, so a changed entry is an error instead of a silent mix.
 //!
@@ -13,8 +13,10 @@
 //! used, `bbox`, and `shape` for `auto_shape`) plus a `mapit` object with
 //! what Nominatim matched.
 
+use mapit_core::url::encode_form_value;
 use mapit_mapillary::projection::Projection;
 use mapit_mapillary::tiles::{Bbox, Polygon};
+use mapit_osm::nominatim::{parse_places, Place};
 use serde_json::{json, Value};
 
 use crate::config::{Bound, PlaceSpec};
@@ -34,7 +36,7 @@ pub struct Boundary {
 impl Boundary {
     /// Whether a point belongs to the place: strictly inside the outline for
     /// shapes (MIA's `in_shape_filter`), inside or on the box otherwise
-    /// (MIA did not clip boxes at all, §6.3).
+    /// (MIA did not clip boxes at all).
     pub fn contains(&self, lon: f64, lat: f64) -> bool {
         match &self.polygons {
             Some(polys) => polys.iter().any(|p| p.contains(lon, lat)),
@@ -116,17 +118,18 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<Str
             let place = nominatim(ctx, spec, matches!(bound, Bound::AutoShape))?;
             mapit.insert("resolved_by".into(), json!("nominatim"));
             for k in ["display_name", "osm_type", "osm_id", "place_id"] {
-                if let Some(v) = place.get(k) {
+                if let Some(v) = place.raw.get(k) {
                     mapit.insert(k.into(), v.clone());
                 }
             }
-            let nb = nominatim_bbox(&place).ok_or_else(|| EngineError::Place {
+            let nb = place.wsen().and_then(|[w, s, e, n]| Bbox::new(w, s, e, n).ok());
+            let nb = nb.ok_or_else(|| EngineError::Place {
                 place: spec.name.clone(),
                 message: "Nominatim's answer has no usable boundingbox".into(),
             })?;
             match bound {
                 Bound::AutoShape => {
-                    let geometry = place.get("geojson").cloned().ok_or_else(|| EngineError::Place {
+                    let geometry = place.raw.get("geojson").cloned().ok_or_else(|| EngineError::Place {
                         place: spec.name.clone(),
                         message: "Nominatim's answer has no geojson outline (asked with polygon_geojson=1)".into(),
                     })?;
@@ -156,10 +159,7 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<Str
                         json!("side of the square, km"),
                     );
                     let (cx, cy) = ((nb.west + nb.east) / 2.0, (nb.south + nb.north) / 2.0);
-                    let half = side_km / 2.0;
-                    let dlon = half / (111.32 * cy.to_radians().cos());
-                    let dlat = half / 111.32;
-                    Bbox::new(cx - dlon, cy - dlat, cx + dlon, cy + dlat).map_err(|e| {
+                    Bbox::around(cy, cx, side_km * 500.0).map_err(|e| {
                         EngineError::Place {
                             place: spec.name.clone(),
                             message: format!("custom_size box: {e}"),
@@ -231,48 +231,17 @@ pub(crate) fn load(dir: &PlaceDir, spec: &PlaceSpec) -> Result<Boundary, EngineE
     Ok(Boundary { bbox, polygons })
 }
 
-/// Nominatim's `boundingbox`: `[south, north, west, east]` as strings.
-fn nominatim_bbox(place: &Value) -> Option<Bbox> {
-    let bb = place.get("boundingbox")?.as_array()?;
-    let v: Vec<f64> = bb
-        .iter()
-        .map(|x| {
-            x.as_str()
-                .and_then(|s| s.trim().parse().ok())
-                .or_else(|| x.as_f64())
-        })
-        .collect::<Option<_>>()?;
-    match v.as_slice() {
-        [s, n, w, e] => Bbox::new(*w, *s, *e, *n).ok(),
-        _ => None,
-    }
-}
-
-fn encode(v: &str) -> String {
-    let mut out = String::new();
-    for b in v.bytes() {
-        if b.is_ascii_alphanumeric() || b"-_.~".contains(&b) {
-            out.push(b as char);
-        } else if b == b' ' {
-            out.push('+');
-        } else {
-            out.push_str(&format!("%{b:02X}"));
-        }
-    }
-    out
-}
-
 /// One Nominatim search, throttled by the client's per-service rate (1/s
 /// by default, the usage policy), with the client's identifying User-Agent
 /// rather than MIA's `mapperceptionnet_<city>`; empty `state`/`country`
 /// are left out instead of sent empty.
-fn nominatim(ctx: &Ctx<'_>, spec: &PlaceSpec, shape: bool) -> Result<Value, EngineError> {
-    let mut q = format!("city={}", encode(&spec.name));
+fn nominatim(ctx: &Ctx<'_>, spec: &PlaceSpec, shape: bool) -> Result<Place, EngineError> {
+    let mut q = format!("city={}", encode_form_value(&spec.name));
     if let Some(s) = &spec.state {
-        q.push_str(&format!("&state={}", encode(s)));
+        q.push_str(&format!("&state={}", encode_form_value(s)));
     }
     if let Some(c) = &spec.country {
-        q.push_str(&format!("&country={}", encode(c)));
+        q.push_str(&format!("&country={}", encode_form_value(c)));
     }
     q.push_str(&format!(
         "&format=json&limit=1&polygon_geojson={}",
@@ -283,10 +252,10 @@ fn nominatim(ctx: &Ctx<'_>, spec: &PlaceSpec, shape: bool) -> Result<Value, Engi
         ctx.config.services.nominatim.trim_end_matches('/')
     );
     let classify = |r: &crate::http::Response| match classify_plain(r) {
-        Verdict::Accept => match serde_json::from_slice::<Value>(&r.body) {
-            Ok(Value::Array(_)) => Verdict::Accept,
+        Verdict::Accept => match parse_places(&r.body) {
+            Ok(_) => Verdict::Accept,
             // A proxy's HTML error page with a 200: try again.
-            _ => Verdict::Retry("answer is not a JSON array".into()),
+            Err(e) => Verdict::Retry(e.to_string()),
         },
         v => v,
     };
@@ -297,9 +266,8 @@ fn nominatim(ctx: &Ctx<'_>, spec: &PlaceSpec, shape: bool) -> Result<Value, Engi
             place: spec.name.clone(),
             message: format!("Nominatim: {e}"),
         })?;
-    let v: Value = serde_json::from_slice(&resp.body).unwrap_or(Value::Null);
-    match v.as_array().and_then(|a| a.first()) {
-        Some(p) => Ok(p.clone()),
+    match parse_places(&resp.body).ok().and_then(|p| p.into_iter().next()) {
+        Some(p) => Ok(p),
         None => Err(EngineError::Place {
             place: spec.name.clone(),
             message: format!(

@@ -2,11 +2,11 @@
 //! layer `image`).
 //!
 //! Differences from MIA, each a fix: for a shape only the tiles the outline
-//! touches are fetched (§6.2, §6.25), and for boxes the points are clipped
-//! to the box (§6.3); raw tiles are cached (`cache/tiles/`), so a rerun
-//! fetches only the missing ones (§6.20); a bad token stops the run instead
-//! of being retried (§6.14); and the filters that read only tile properties
-//! (`captured_at`, `is_pano`) run here, before any metadata request (§6.21).
+//! touches are fetched, and for boxes the points are clipped
+//! to the box; raw tiles are cached (`cache/tiles/`), so a rerun
+//! fetches only the missing ones; a bad token stops the run instead
+//! of being retried; and the filters that read only tile properties
+//! (`captured_at`, `is_pano`) run here, before any metadata request.
 //! A point whose tile lacks the property is kept for the metadata stage to
 //! judge.
 //!
@@ -14,6 +14,7 @@
 //! columns) and `cache/points_kept.json` (the ids and positions that
 //! survive the pushed-down filters, which the metadata stage plans with).
 
+use mapit_dataset::TableFile;
 use mapit_mapillary::filters::{Cell, Column, Columns, FilterFn, Pipeline};
 use mapit_mapillary::mvt::{dedup_image_points, ImagePoint, ImagePoints};
 use mapit_mapillary::request::coverage_tile;
@@ -180,7 +181,7 @@ pub(crate) fn run(
     });
     let stamp_path = dir.cache("points_stamp.json");
     let outputs_there =
-        dir.path("image_points.parquet").exists() && dir.cache("points_kept.json").exists();
+        dir.table(TableFile::ImagePoints).exists() && dir.cache("points_kept.json").exists();
     if outputs_there && dir.failures(Stage::Points)?.is_empty() {
         if let Some(old) = crate::state::read_json_optional::<serde_json::Value>(&stamp_path)? {
             if old == stamp {
@@ -222,10 +223,10 @@ pub(crate) fn run(
     let unique = dedup_image_points(inside);
     let duplicates = decoded - clipped - unique.len();
     let table = tables::image_points(&unique).map_err(|e| EngineError::Data {
-        path: dir.path("image_points.parquet"),
+        path: dir.table(TableFile::ImagePoints),
         message: e.to_string(),
     })?;
-    ctx.write(&dir.path("image_points.parquet"), &table.to_parquet())?;
+    ctx.write(&dir.table(TableFile::ImagePoints), &table.to_parquet())?;
     let mut kept: Vec<KeptPoint> = unique
         .iter()
         .filter(|p| passes(p, &filters, ctx.config.points.drop_panoramas))

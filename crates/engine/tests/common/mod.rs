@@ -16,9 +16,7 @@ use mapit_standin::{Options, StandIn};
 pub const TOKEN: &str = "MLY|4242424242|s3cr3tT0kenValue0123456789abcdef";
 
 pub fn fixtures() -> PathBuf {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures");
-    assert!(p.is_dir(), "fixtures not found at {}", p.display());
-    p
+    mapit_fixtures::dir()
 }
 
 pub fn standin() -> StandIn {

@@ -9,7 +9,7 @@ use mapit_mapillary::graph::{parse_image, parse_image_ids, ImageEntity};
 /// the order of the recorded `image_ids` listing.
 pub fn entities() -> Vec<ImageEntity> {
     let dir =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures/mapillary/graph");
+        mapit_fixtures::path("mapillary/graph");
     let ids = parse_image_ids(
         200,
         &std::fs::read(dir.join("image_ids/7nfcwfvjdtphz7yj6zat6a.json")).unwrap(),

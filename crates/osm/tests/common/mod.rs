@@ -3,16 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-/// `<repo>/../shared/fixtures`, the read-only real-world fixtures.
+/// The repository's real-world fixtures (`tests/fixtures`).
 pub fn fixtures_dir() -> PathBuf {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures");
-    assert!(
-        dir.join("osm").is_dir(),
-        "OSM fixtures not found at {}: the shared/ folder (with fixtures/osm/) must sit \
-         beside the repository checkout",
-        dir.display()
-    );
-    dir
+    mapit_fixtures::dir()
 }
 
 /// The bytes of `osm/<rel>`.

@@ -1,0 +1,56 @@
+//! `mapit fixtures serve`: the local stand-in of every web service, as a
+//! process, for the browser app's end-to-end test and for trying `mapit
+//! curate` offline. It is test tooling, so it is only in builds with the
+//! `fixtures` feature (`cargo build -p mapit-cli --features fixtures`); the
+//! shipped binary does not link the stand-in.
+
+use clap::Subcommand;
+
+/// `mapit fixtures …`
+#[derive(Subcommand, Debug)]
+pub enum FixturesCmd {
+    /// Serve Nominatim, Mapillary (tiles, Graph API, images) and Overpass on
+    /// 127.0.0.1 from a fixtures folder, until killed. Faults can be queued
+    /// with `POST /_control/fault?service=graph&kind=429&times=2`.
+    Serve {
+        /// The fixtures folder (the repository keeps one in tests/fixtures).
+        #[arg(long)]
+        dir: std::path::PathBuf,
+        /// Port (0: any free one).
+        #[arg(long, default_value_t = 8765)]
+        port: u16,
+        /// The OSM fixture Overpass answers from, relative to --dir.
+        #[arg(long, default_value = "osm/overpass-xml/neukolln.osm")]
+        osm: String,
+        /// Add N synthetic copies of the recorded sequence, each 50 m further
+        /// east (for scale tests; not real data).
+        #[arg(long, default_value_t = 0)]
+        replicas: usize,
+    },
+}
+
+pub fn run(cmd: FixturesCmd) -> anyhow::Result<bool> {
+    let FixturesCmd::Serve {
+        dir,
+        port,
+        osm,
+        replicas,
+    } = cmd;
+    let options = mapit_standin::Options {
+        fixtures: dir.clone(),
+        port,
+        osm,
+        replicas,
+    };
+    let s = mapit_standin::StandIn::start(options)
+        .map_err(|e| anyhow::anyhow!("cannot serve fixtures from {}: {e}", dir.display()))?;
+    let u = s.urls();
+    println!("serving {} on {}", dir.display(), s.base_url());
+    println!("  --nominatim-url {}", u.nominatim);
+    println!("  --mapillary-tiles-url {}", u.tiles);
+    println!("  --mapillary-graph-url {}", u.graph);
+    println!("  --overpass-url {}", u.overpass);
+    s.wait();
+    Ok(true)
+}
+

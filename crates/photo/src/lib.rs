@@ -1,0 +1,152 @@
+//! A photo file's bytes → an upright RGB image and what the file says about
+//! the camera that took it.
+//!
+//! Every place in mapit that reads a photo goes through this crate: the data
+//! engine's thumbnails, `mapit predict`, the dataset site and the browser
+//! app (a Mapillary thumbnail, the bundled sample, or a visitor's own phone
+//! photo). So they all accept the same files and see the same pixels. No
+//! I/O; builds for `wasm32-unknown-unknown`.
+//!
+//! - [`decode`]: JPEG or PNG (sniffed from the first bytes) → [`Photo`]:
+//!   the image turned upright by its EXIF Orientation, the orientation that
+//!   was applied, and the [`Exif`] fields about the camera (GPS position and
+//!   altitude, GPSImgDirection, FocalLength, FocalLengthIn35mmFilm, the
+//!   focal-plane resolution that gives the sensor size).
+//! - [`decode_rgb`]: the pixels as stored, orientation ignored — for images
+//!   whose camera model describes the stored pixels (Mapillary thumbnails:
+//!   MIA keeps only `exif_orientation == 1`).
+//! - [`orient::orient`]: stored image + orientation + pinhole intrinsics →
+//!   upright image + the intrinsics of the upright image.
+//! - [`resample`]: OpenCV's bilinear `remap` and `INTER_AREA` resize,
+//!   bit-exact, which the undistortion in `mapit-mapillary` is built on.
+//!
+//! # Why these libraries
+//! Decoding and orientation use the `image` crate (JPEG through zune-jpeg
+//! 0.5, which reads every fixture photo, including the ones with an Adobe
+//! APP14 segment that zune-jpeg 0.4 refused; PNG through `png`), with only
+//! those two formats compiled in. `image` hands over the raw EXIF block but
+//! parses only the orientation out of it, so the other tags are read by
+//! `kamadak-exif`: a maintained, dependency-light, pure-Rust EXIF/TIFF
+//! parser that tolerates the slightly broken EXIF phones write
+//! (`continue_on_error`), and builds for wasm32.
+//!
+//! # Conventions
+//! Intrinsics are `[fx, fy, cx, cy]` in pixels with COLMAP's origin (the
+//! top-left corner of the top-left pixel), as `dump.json` and
+//! `mapit predict --camera` give them. The normalised focal
+//! ([`Exif::focal_ratio`]) is the focal length over the image's longer
+//! side, the unit of Mapillary's `camera_parameters`; from a 35 mm
+//! equivalent it is `f35 / 36` (the longer side of the 36×24 mm frame), the
+//! convention OpenSfM and Mapillary use.
+//!
+//! ```
+//! let png = {
+//!     // A 2×1 PNG, red then blue.
+//!     let mut out = Vec::new();
+//!     let img = image::RgbImage::from_raw(2, 1, vec![255, 0, 0, 0, 0, 255]).unwrap();
+//!     img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png).unwrap();
+//!     out
+//! };
+//! let photo = mapit_photo::decode(&png, 4096).unwrap();
+//! assert_eq!((photo.image.width, photo.image.height), (2, 1));
+//! assert_eq!(photo.orientation, mapit_photo::Orientation::NoTransforms);
+//! assert_eq!(photo.exif, mapit_photo::Exif::default());
+//! ```
+#![warn(missing_docs)]
+
+mod decode;
+pub mod exif;
+pub mod orient;
+pub mod resample;
+
+pub use decode::{decode, decode_rgb, Photo};
+pub use exif::Exif;
+pub use image::metadata::Orientation;
+
+/// Why a photo could not be decoded or an image operation refused its input.
+#[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
+pub enum PhotoError {
+    /// Neither a JPEG SOI marker nor a PNG signature.
+    #[error("not a JPEG or PNG file")]
+    NotAnImage,
+    /// The header claims a size over the limit.
+    #[error("{format} of {width}×{height} is larger than {max} px on a side")]
+    TooLarge {
+        /// `"JPEG"` or `"PNG"`.
+        format: &'static str,
+        /// Claimed width.
+        width: u32,
+        /// Claimed height.
+        height: u32,
+        /// The limit.
+        max: u32,
+    },
+    /// The decoder refused the data.
+    #[error("{format} does not decode: {message}")]
+    Corrupt {
+        /// `"JPEG"` or `"PNG"`.
+        format: &'static str,
+        /// The decoder's reason.
+        message: String,
+    },
+    /// A pixel buffer whose length does not match its size.
+    #[error("image buffer of {len} bytes does not hold {width}×{height}×3")]
+    Buffer {
+        /// Bytes given.
+        len: usize,
+        /// Width.
+        width: u32,
+        /// Height.
+        height: u32,
+    },
+    /// Sampling maps whose lengths do not match the map's size.
+    #[error("sampling map {width}×{height} has {len_x} x and {len_y} y entries")]
+    Map {
+        /// Width.
+        width: u32,
+        /// Height.
+        height: u32,
+        /// `map_x.len()`.
+        len_x: usize,
+        /// `map_y.len()`.
+        len_y: usize,
+    },
+}
+
+/// An 8-bit, 3-channel image, row-major, interleaved (RGB or BGR: every
+/// operation here is per channel).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Rgb8Image {
+    /// Width, px.
+    pub width: u32,
+    /// Height, px.
+    pub height: u32,
+    /// `width·height·3` bytes.
+    pub data: Vec<u8>,
+}
+
+impl Rgb8Image {
+    /// An image from its bytes, checked against its size.
+    pub fn new(width: u32, height: u32, data: Vec<u8>) -> Result<Self, PhotoError> {
+        let img = Rgb8Image {
+            width,
+            height,
+            data,
+        };
+        img.check()?;
+        Ok(img)
+    }
+
+    /// Checks that the buffer holds exactly `width·height·3` bytes (the
+    /// fields are public, so an image can be built without [`Rgb8Image::new`]).
+    pub fn check(&self) -> Result<(), PhotoError> {
+        if self.data.len() as u64 != u64::from(self.width) * u64::from(self.height) * 3 {
+            return Err(PhotoError::Buffer {
+                len: self.data.len(),
+                width: self.width,
+                height: self.height,
+            });
+        }
+        Ok(())
+    }
+}

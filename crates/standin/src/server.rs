@@ -1,0 +1,76 @@
+//! The connection loop: reads requests (`http`), asks `routes` for the
+//! answer, counts it per service and applies the next queued fault.
+
+use std::io::{BufReader, Write};
+use std::net::TcpStream;
+use std::time::Duration;
+
+use crate::http::{self, read_request, write_preflight, write_response, Response, CORS};
+use crate::{routes, Fault, State};
+
+/// Serves one connection until the client closes it or asks to.
+pub(crate) fn serve_connection(stream: TcpStream, state: &State) {
+    let _ = stream.set_read_timeout(Some(Duration::from_secs(30)));
+    let Ok(write_half) = stream.try_clone() else {
+        return;
+    };
+    let mut reader = BufReader::new(stream);
+    let mut out = write_half;
+    while let Some(req) = read_request(&mut reader) {
+        let close = req
+            .header("connection")
+            .is_some_and(|c| c.eq_ignore_ascii_case("close"));
+        if req.method == "OPTIONS" {
+            // A CORS preflight (the browser app sends `Authorization`, so
+            // every Graph and tile request has one). It is no request to
+            // the service: it neither counts nor consumes a fault.
+            if !write_preflight(&mut out, close) || close {
+                break;
+            }
+            continue;
+        }
+        let (service, response) = routes::handle(state, &req);
+        let fault = service.and_then(|s| {
+            *state.counts.lock().expect("counts").entry(s).or_default() += 1;
+            let mut faults = state.faults.lock().expect("faults");
+            let queue = faults.get_mut(&s)?;
+            (!queue.is_empty()).then(|| queue.remove(0))
+        });
+        let keep = match fault {
+            None => write_response(&mut out, &response, close),
+            Some(Fault::Slow(ms)) => {
+                std::thread::sleep(Duration::from_millis(ms));
+                write_response(&mut out, &response, close)
+            }
+            Some(Fault::RateLimited) => {
+                let body = state.data.rate_limit_body.clone();
+                write_response(&mut out, &Response::json(429, body), close)
+            }
+            Some(Fault::ServerError) => write_response(
+                &mut out,
+                &Response::text(500, "Internal Server Error"),
+                close,
+            ),
+            Some(Fault::Truncated) => {
+                // Promise at least one byte more than is sent, so even an
+                // empty answer arrives truncated.
+                let declared = response.body.len().max(1);
+                let head = format!(
+                    "HTTP/1.1 {} {}\r\nContent-Type: {}\r\nContent-Length: {}\r\n{CORS}Connection: close\r\n\r\n",
+                    response.status,
+                    http::reason(response.status),
+                    response.content_type,
+                    declared
+                );
+                let _ = out.write_all(head.as_bytes());
+                let _ = out.write_all(&response.body[..response.body.len() / 2]);
+                let _ = out.flush();
+                false
+            }
+        };
+        if !keep || close {
+            break;
+        }
+    }
+}
+

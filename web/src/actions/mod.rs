@@ -1,0 +1,26 @@
+//! What the page does in answer to the visitor: pick (a photo, an image, a
+//! point), mask (render the BEV mask at the pose), predict (weights, Mapper,
+//! scores). Actions update [`crate::app`]'s state; the components only
+//! read it and call these.
+
+mod mask;
+mod pick;
+mod predict;
+
+pub(crate) use mask::render_mask;
+pub(crate) use pick::{pick_image_id, pick_point, pick_sample_photo, set_heading};
+pub(crate) use predict::{load_weights, use_weights};
+
+use crate::app::{cfg, with, Ui};
+
+/// The map's Mapillary coverage layer follows the token: shown with it,
+/// gone without it.
+pub(crate) fn refresh_coverage(ui: Ui) {
+    let base = cfg().mapillary_tiles;
+    let token = ui.token().map(|t| t.expose().to_string());
+    with(|h| {
+        if let Some(m) = &h.map {
+            m.set_coverage(&base, token);
+        }
+    });
+}
