@@ -65,7 +65,7 @@ run_target() {
 # The last coverage line and the execution count of the run in $LOG.
 summary() {
   local done execs
-  done=$(grep -E '^#[0-9]+' "$LOG" | tail -n 1 | grep -oE '^#[0-9]+ +[A-Z]+ +cov: [0-9]+ ft: [0-9]+' || true)
+  done=$(grep -E '^#[0-9]+' "$LOG" | tail -n 1 | grep -oE '^#[0-9]+[[:space:]]+[A-Z]+[[:space:]]+cov: [0-9]+ ft: [0-9]+' || true)
   execs=$(grep -oE 'stat::number_of_executed_units: [0-9]+' "$LOG" | grep -oE '[0-9]+$' || true)
   echo "${done:-?} execs: ${execs:-?}"
 }

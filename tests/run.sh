@@ -2,7 +2,8 @@
 # The whole test suite, exactly as CI runs it (.ci/run calls this script).
 # On a fresh machine with only the Rust toolchain, Python and Node it installs
 # what it needs first: the wasm32 target; NumPy, pandas and pyarrow (to check
-# that the .npy and .parquet files load as MIA's Python code loads them);
+# that the .npy and .parquet files load as MIA's Python code loads them),
+# Pillow (to write photos with EXIF as a phone does);
 # Mesa's software Vulkan driver (lavapipe), on which the wgpu backend's tests
 # run when the machine has no GPU; Chromium and playwright-core (npm) for the
 # dataset site's and the browser app's tests; trunk and wasm-bindgen-cli
@@ -19,8 +20,8 @@ step "installing what is missing"
 if ! rustup target list --installed | grep -qx wasm32-unknown-unknown; then
   rustup target add wasm32-unknown-unknown
 fi
-if ! python3 -c "import numpy, pandas, pyarrow" 2>/dev/null; then
-  python3 -m pip install --quiet --disable-pip-version-check numpy pandas pyarrow
+if ! python3 -c "import numpy, pandas, pyarrow, polars, PIL, yaml" 2>/dev/null; then
+  python3 -m pip install --quiet --disable-pip-version-check numpy pandas pyarrow polars pillow pyyaml
 fi
 
 if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
@@ -55,7 +56,7 @@ cargo fmt --all --check
 # The sans-I/O crates must build for the browser.
 step "wasm32 builds of the sans-I/O crates"
 cargo build --locked --target wasm32-unknown-unknown \
-  -p mapit-core -p mapit-osm -p mapit-bev -p mapit-mapillary -p mapit-table
+  -p mapit-core -p mapit-osm -p mapit-bev -p mapit-mapillary -p mapit-photo
 cargo build --locked --target wasm32-unknown-unknown -p mapit-mapper --no-default-features
 cargo build --locked --target wasm32-unknown-unknown -p mapit-mapper --no-default-features --features wgpu
 
@@ -68,6 +69,11 @@ cargo clippy --locked --workspace --all-targets --quiet -- -D warnings
 # Crate docs are part of the product: broken links fail the build.
 step "cargo doc"
 RUSTDOCFLAGS="-D warnings" cargo doc --locked --no-deps --workspace --quiet
+
+# Every hand-written reader runs under libFuzzer from its committed corpus
+# (nightly, for the fuzz targets only): a new panic fails CI.
+step "fuzz smoke (fuzz/run.sh)"
+./fuzz/run.sh --smoke 20
 
 # The browser app: its own cargo workspace, built by trunk and tested end to
 # end in headless Chromium against `mapit fixtures serve`.

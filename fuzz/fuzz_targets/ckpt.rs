@@ -5,7 +5,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use mapit_mapper::zip::ZipArchive;
+use mapit_core::zip::ZipArchive;
 use mapit_mapper::Weights;
 
 fuzz_target!(|data: &[u8]| {

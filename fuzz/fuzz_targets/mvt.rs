@@ -19,7 +19,12 @@ fuzz_target!(|data: &[u8]| {
     for layer in &tile.layers {
         for feature in &layer.features {
             for (_, value) in layer.properties(feature) {
-                let _ = (value.as_str(), value.as_i64(), value.as_f64(), value.as_bool());
+                let _ = (
+                    value.as_str(),
+                    value.as_i64(),
+                    value.as_f64(),
+                    value.as_bool(),
+                );
             }
             for p in feature.geometry.vertices() {
                 let _ = layer.to_lonlat(TILE, p);

@@ -7,8 +7,9 @@
 //   node tests/site/check-site.mjs --site DIR [--screenshots DIR]
 //
 // The site is served from a tiny static server on 127.0.0.1 below /site/,
-// so the app links (`../app/index.html#image=…`, the app is published
-// beside the site) resolve to /app/ and are checked for their form only.
+// so app links to an app published beside the site (`--app-url
+// '../app/index.html#image={id}'`) resolve to /app/ and are checked for
+// their form only; an app copied in with `--app` is crawled as site pages.
 // The overview, a gallery, a sample and the map are then opened again from
 // file://. The map is checked three ways: as this browser starts (WebGL or
 // not), with WebGL taken away (the SVG fallback must show), and in a

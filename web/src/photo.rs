@@ -6,10 +6,9 @@
 //! the long side, MIA's size), so a pair seen here is a pair `mapit curate`
 //! would write.
 
-use mapit_mapillary::camera::{
-    rodrigues, roll_pitch_yaw, undistort_and_scale, CameraModel, Rgb8Image,
-};
+use mapit_mapillary::camera::{rodrigues, roll_pitch_yaw, undistort_and_scale, CameraModel};
 use mapit_mapillary::graph::{ImageEntity, ImageField};
+use mapit_photo::Rgb8Image;
 use serde::Deserialize;
 
 /// MIA's image size: the longer side of the undistorted photo.
@@ -83,9 +82,14 @@ impl Photo {
     }
 }
 
+/// Decodes upright (EXIF Orientation applied: a phone's portrait photo is
+/// stored on its side) and undistorts. The radial models are symmetric
+/// about the image centre and normalised by the longer side, so they hold
+/// for the turned image as they do for the stored one.
 fn prepare(bytes: &[u8], model: &CameraModel, id: &str) -> Result<(Rgb8Image, [f64; 4]), String> {
-    let rgb = mapit_mapillary::jpeg::decode_rgb(bytes, 8192)
-        .map_err(|e| format!("The photo of image {id} does not decode: {e}"))?;
+    let rgb = mapit_photo::decode(bytes, 8192)
+        .map_err(|e| format!("The photo of image {id} does not decode: {e}"))?
+        .image;
     let (img, cam) = undistort_and_scale(&rgb, model, MAX_SIDE)
         .map_err(|e| format!("The photo of image {id} cannot be undistorted: {e}"))?;
     Ok((img, cam.params))

@@ -41,6 +41,15 @@ pub enum StyleError {
     /// No built-in style has this name.
     #[error("unknown style {0:?} (built in: mapit, mia-2024)")]
     Unknown(String),
+    /// A style file could not be read, or is not a valid style.
+    #[error("style file {path}: {message}")]
+    File {
+        /// The file as the user named it.
+        path: String,
+        /// What is wrong (the OS error, or the parser's message naming the
+        /// line and field).
+        message: String,
+    },
 }
 
 /// Which side of the road traffic keeps to.
@@ -432,6 +441,38 @@ impl Style {
         Ok(style)
     }
 
+    /// The style a user names (`--style`, `[bev] style`): a built-in name,
+    /// or else a style file, read by `read_file` (this crate does no I/O;
+    /// the CLI and the engine pass `std::fs::read_to_string`). A name that
+    /// is no file, has no `.toml` ending and no folder in it is taken for a
+    /// misspelt built-in.
+    pub fn load(
+        spec: &str,
+        read_file: impl FnOnce(&str) -> std::io::Result<String>,
+    ) -> Result<Style, StyleError> {
+        if matches!(spec, "mapit" | "mia-2024" | "mia") {
+            return Style::builtin(spec);
+        }
+        let file = |message: String| StyleError::File {
+            path: spec.to_owned(),
+            message,
+        };
+        match read_file(spec) {
+            Ok(text) => Style::from_toml(&text).map_err(|e| match e {
+                StyleError::Parse(m) | StyleError::Invalid(m) => file(m),
+                other => file(other.to_string()),
+            }),
+            Err(e)
+                if e.kind() == std::io::ErrorKind::NotFound
+                    && !spec.ends_with(".toml")
+                    && !spec.contains(['/', '\\']) =>
+            {
+                Err(StyleError::Unknown(spec.to_owned()))
+            }
+            Err(e) => Err(file(e.to_string())),
+        }
+    }
+
     /// A built-in style by name: `mapit` or `mia-2024`.
     pub fn builtin(name: &str) -> Result<Style, StyleError> {
         match name {
@@ -482,6 +523,32 @@ impl Style {
 mod tests {
     use super::*;
     use crate::tags::tags;
+
+    #[test]
+    fn a_named_style_is_built_in_or_a_file() {
+        let no_file = |_: &str| -> std::io::Result<String> {
+            Err(std::io::Error::from(std::io::ErrorKind::NotFound))
+        };
+        assert_eq!(Style::load("mia-2024", no_file).unwrap().name, "mia-2024");
+        assert!(matches!(
+            Style::load("mia2024", no_file),
+            Err(StyleError::Unknown(_))
+        ));
+        let e = Style::load("styles/mine.toml", no_file)
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("style file styles/mine.toml: "), "{e}");
+        let mine = MAPIT_TOML.replace("name = \"mapit\"", "name = \"mine\"");
+        let read = |p: &str| {
+            assert_eq!(p, "mine");
+            Ok(mine.clone())
+        };
+        assert_eq!(Style::load("mine", read).unwrap().name, "mine");
+        let e = Style::load("bad.toml", |_| Ok("name = 1".to_string()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("style file bad.toml: "), "{e}");
+    }
 
     #[test]
     fn both_builtin_styles_load() {

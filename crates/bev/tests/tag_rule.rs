@@ -16,7 +16,11 @@ fn looked_up_keys(src: &str) -> BTreeSet<String> {
         let mut rest = src;
         while let Some(i) = rest.find(call) {
             rest = &rest[i + call.len()..];
-            let prefix = if call.starts_with("(\"s") { "sidewalk" } else { "" };
+            let prefix = if call.starts_with("(\"s") {
+                "sidewalk"
+            } else {
+                ""
+            };
             if let Some(end) = rest.find('"') {
                 keys.insert(format!("{prefix}{}", &rest[..end]));
             }

@@ -1,6 +1,6 @@
 //! `mapit bev`: masks for a list of poses over one OSM file.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::LazyLock;
 use std::time::Instant;
@@ -13,6 +13,7 @@ use mapit_bev::{BevRenderer, DrivingSide, Scratch, Style};
 use mapit_core::mask::{MASK_SIZE, NUM_CLASSES};
 use mapit_core::npy::{self, Dtype};
 use mapit_core::{BevMask, Pose};
+use mapit_dataset::layout::{mask_file, MaskFormat, MaskKind};
 use rayon::prelude::*;
 
 use crate::{fsio, poses, Verbosity};
@@ -79,17 +80,6 @@ pub enum Side {
     Left,
 }
 
-/// Loads a style by built-in name or from a file.
-pub fn load_style(spec: &str) -> Result<Style> {
-    if spec.ends_with(".toml") || Path::new(spec).exists() {
-        let text =
-            std::fs::read_to_string(spec).with_context(|| format!("cannot read style {spec}"))?;
-        Style::from_toml(&text).with_context(|| format!("in style file {spec}"))
-    } else {
-        Ok(Style::builtin(spec)?)
-    }
-}
-
 struct Outcome {
     written: bool,
 }
@@ -102,7 +92,7 @@ pub fn run(args: BevArgs, v: Verbosity) -> Result<bool> {
             .ok();
     }
     let threads = rayon::current_num_threads();
-    let style = load_style(&args.style)?;
+    let style = Style::load(&args.style, |p| std::fs::read_to_string(p))?;
     let mut options = style.options;
     if args.infer_sidewalks {
         options.infer_sidewalks = true;
@@ -188,8 +178,8 @@ pub fn run(args: BevArgs, v: Verbosity) -> Result<bool> {
     }
 
     let dirs = [
-        args.out.join("semantic_masks"),
-        args.out.join("flood_fill"),
+        args.out.join(MaskKind::Semantic.dir()),
+        args.out.join(MaskKind::Visibility.dir()),
         args.out.join("preview"),
     ];
     fsio::create_dir(&dirs[0])?;
@@ -306,8 +296,8 @@ fn render_one(
     seed: u64,
     timers: [&AtomicU64; 3],
 ) -> Result<Outcome> {
-    let sem = dirs[0].join(format!("{}.npy", pose.id));
-    let flood = dirs[1].join(format!("{}.npy", pose.id));
+    let sem = dirs[0].join(mask_file(&pose.id, MaskFormat::Npy));
+    let flood = dirs[1].join(mask_file(&pose.id, MaskFormat::Npy));
     let preview = dirs[2].join(format!("{}.png", pose.id));
     if !args.overwrite && sem.exists() && flood.exists() && (!args.preview || preview.exists()) {
         return Ok(Outcome { written: false });

@@ -65,8 +65,6 @@ impl SampleFiles {
 /// A place's samples: the views of its `dump.json` whose photo and
 /// semantic mask exist.
 pub struct PlaceSamples {
-    /// The folder.
-    pub place: Place,
     /// Its name (MIA's scene).
     pub name: String,
     /// The samples, sorted by sequence and view.
@@ -79,15 +77,18 @@ pub struct PlaceSamples {
 pub fn place_samples(place: &Place, summary: &mut ReadSummary) -> Result<PlaceSamples> {
     let name = place.name();
     let dump_path = place.dump();
-    let views = parse_dump(&fsio::read(&dump_path)?)
-        .with_context(|| format!("{}", dump_path.display()))?;
+    let views =
+        parse_dump(&fsio::read(&dump_path)?).with_context(|| format!("{}", dump_path.display()))?;
     let mut seen = HashSet::new();
     let mut samples = Vec::new();
     for view in views {
         if !seen.insert(view.id.clone()) {
             summary.skip(
                 "image listed twice in dump.json",
-                format!("{name} {}: view {} repeats the image; the first is kept", view.id, view.view),
+                format!(
+                    "{name} {}: view {} repeats the image; the first is kept",
+                    view.id, view.view
+                ),
             );
             continue;
         }
@@ -121,11 +122,7 @@ pub fn place_samples(place: &Place, summary: &mut ReadSummary) -> Result<PlaceSa
             flood,
         });
     }
-    Ok(PlaceSamples {
-        place: place.clone(),
-        name,
-        samples,
-    })
+    Ok(PlaceSamples { name, samples })
 }
 
 /// The photo file names under a place's `images/` that `dump.json` does
@@ -190,17 +187,6 @@ impl ReadSummary {
     /// Samples skipped.
     pub fn skipped_count(&self) -> usize {
         self.skipped.values().sum()
-    }
-
-    /// Adds another summary's counts.
-    pub fn extend(&mut self, other: ReadSummary) {
-        for (k, v) in other.read {
-            *self.read.entry(k).or_default() += v;
-        }
-        for (k, v) in other.skipped {
-            *self.skipped.entry(k).or_default() += v;
-        }
-        self.details.extend(other.details);
     }
 }
 

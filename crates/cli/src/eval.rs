@@ -1,5 +1,5 @@
 //! `mapit eval`: IoU of predictions against a dataset's masks, with MIA's
-//! metric definitions (spec `mapper-model.md` §4).
+//! metric definitions.
 //!
 //! Per class, predictions are thresholded at p > 0.5 and true positives,
 //! false positives and false negatives are pooled over every pixel of every
@@ -169,14 +169,22 @@ pub fn run(args: EvalArgs, v: Verbosity) -> Result<bool> {
         let Some((place, format)) = gt.get(id) else {
             read.skip(
                 "no ground truth",
-                format!("{id}: no {}/{id}.npy or .npz under {}", MaskKind::Semantic.dir(), args.gt.display()),
+                format!(
+                    "{id}: no {}/{id}.npy or .npz under {}",
+                    MaskKind::Semantic.dir(),
+                    args.gt.display()
+                ),
             );
             missing.push(id.clone());
             continue;
         };
         match read_pair(&args.pred, id, place, *format) {
             Ok(p) => {
-                scores.add(&p.prob, &metrics::observable(&p.valid, p.flood.as_deref()), &p.mask);
+                scores.add(
+                    &p.prob,
+                    &metrics::observable(&p.valid, p.flood.as_deref()),
+                    &p.mask,
+                );
                 read.read(p.format);
             }
             Err(e) => read.skip("unreadable", format!("{id}: {e:#}")),

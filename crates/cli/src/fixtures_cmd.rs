@@ -53,4 +53,3 @@ pub fn run(cmd: FixturesCmd) -> anyhow::Result<bool> {
     s.wait();
     Ok(true)
 }
-

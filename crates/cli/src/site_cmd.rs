@@ -327,7 +327,10 @@ fn collect(dataset: &Path, splits: Option<&Splits>, read: &mut ReadSummary) -> R
         let found = match dataset_walk::place_samples(&place, read) {
             Ok(f) => f,
             Err(e) => {
-                read.skip("unreadable dump.json", format!("{e:#}; place {}", place.name()));
+                read.skip(
+                    "unreadable dump.json",
+                    format!("{e:#}; place {}", place.name()),
+                );
                 continue;
             }
         };
@@ -388,7 +391,10 @@ fn pictures(it: &Item, out: &Path, overwrite: bool) -> Result<bool> {
         && fresh(&path(ImageKind::Photo), &[&it.image]);
     let mask_path = it.mask.0.as_path();
     let flood_path = it.flood.as_ref().map(|f| f.0.as_path());
-    let sources: Vec<&Path> = [Some(mask_path), flood_path].into_iter().flatten().collect();
+    let sources: Vec<&Path> = [Some(mask_path), flood_path]
+        .into_iter()
+        .flatten()
+        .collect();
     let mask_ok = !overwrite
         && [ImageKind::Mask, ImageKind::Preview]
             .iter()

@@ -142,10 +142,7 @@ pub fn compute(dataset: &Path) -> Result<DatasetStats> {
                     class_counts.add(&mask, flood.as_ref(), half_fov)
                 }
                 Err(e) => {
-                    read.skip(
-                        "unreadable mask",
-                        format!("{name} {}: {e:#}", v.id),
-                    );
+                    read.skip("unreadable mask", format!("{name} {}: {e:#}", v.id));
                     skipped.push(format!("{name}/{}: {e:#}", v.id));
                 }
             }
@@ -174,7 +171,7 @@ pub fn compute(dataset: &Path) -> Result<DatasetStats> {
                 }
             }
         }
-    let area_km2 = place_area_km2(&positions);
+        let area_km2 = place_area_km2(&positions);
         let yields_path = place.file(curate::YIELDS_FILE);
         let yields = if yields_path.is_file() {
             Some(read_json(&yields_path)?)
@@ -217,7 +214,7 @@ fn curation_yields(place: &Place) -> Option<serde_json::Value> {
     let mut y = serde_json::Map::new();
     let rows = |table: TableFile| -> Option<usize> {
         let bytes = std::fs::read(place.table(table)).ok()?;
-        Some(mapit_table::Table::from_parquet(&bytes).ok()?.num_rows())
+        mapit_table::Table::parquet_num_rows(&bytes).ok()
     };
     if let Some(n) = rows(TableFile::ImagePoints) {
         y.insert("1 image points".into(), n.into());

@@ -41,6 +41,9 @@ fn predict(photo: &Path, camera: &str, out: &Path) -> (String, Vec<f32>) {
         photo.to_str().unwrap(),
         "--camera",
         camera,
+        // Small, to keep the debug build quick; the geometry is the same.
+        "--resize",
+        "160",
         "--out",
         out.to_str().unwrap(),
     ]);
@@ -85,6 +88,10 @@ fn a_portrait_phone_photo_reaches_the_model_upright() {
     // a model shown the photo on its side sees another scene.
     let upright = mean_abs_diff(&got, &want);
     let turned = mean_abs_diff(&sideways, &want);
+    eprintln!("mean |Δp|: upright {upright}, sideways {turned}");
     assert!(upright < 0.01, "upright vs original: {upright}");
-    assert!(turned > 10.0 * upright, "sideways {turned} vs upright {upright}");
+    assert!(
+        turned > 10.0 * upright,
+        "sideways {turned} vs upright {upright}"
+    );
 }

@@ -535,38 +535,9 @@ fn site_of_a_small_dataset() {
 #[test]
 fn unreadable_mask_leaves_the_sample_out() {
     let root = tmp("site-badmask");
-    let dir = root.join("dataset/lund");
-    for sub in ["images", "semantic_masks"] {
-        std::fs::create_dir_all(dir.join(sub)).unwrap();
-    }
-    let mut views = serde_json::Map::new();
-    for (i, id) in ["11", "22"].iter().enumerate() {
-        std::fs::copy(
-            fixtures().join(format!("images/lund/{:02}.jpg", i + 1)),
-            dir.join(format!("images/{id}_undistorted.jpg")),
-        )
-        .unwrap();
-        views.insert(
-            format!("{id}_undistorted"),
-            serde_json::json!({"latlong": [55.6982 + i as f64 * 1e-4, 13.1945], "capture_time": 1_625_000_000_000i64}),
-        );
-    }
-    std::fs::write(
-        dir.join("semantic_masks/11.npy"),
-        encode(
-            Dtype::Bool,
-            &[MASK_SIZE, MASK_SIZE, NUM_CLASSES],
-            &vec![0; MASK_SIZE * MASK_SIZE * NUM_CLASSES],
-        ),
-    )
-    .unwrap();
-    let bad = dir.join("semantic_masks/22.npy");
+    let dataset = two_sample_dataset(&root);
+    let bad = dataset.join("lund/semantic_masks/22.npy");
     std::fs::write(&bad, b"\x93NUMPY garbage").unwrap();
-    std::fs::write(
-        dir.join("dump.json"),
-        serde_json::json!({"s": {"views": views}}).to_string(),
-    )
-    .unwrap();
     let out = root.join("site");
     let o = mapit(&[
         "site",
@@ -620,7 +591,10 @@ fn broken_links(site: &Path) -> Vec<String> {
             }
         }
     }
-    assert!(checked > 20, "only {checked} local links: the walk is broken");
+    assert!(
+        checked > 20,
+        "only {checked} local links: the walk is broken"
+    );
     broken
 }
 
@@ -768,6 +742,9 @@ fn app_copied_into_the_site_is_linked_and_nothing_is_broken() {
     ]);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("not-an-app") && stderr.contains("index.html"), "{stderr}");
+    assert!(
+        stderr.contains("not-an-app") && stderr.contains("index.html"),
+        "{stderr}"
+    );
     assert!(!fresh.exists());
 }

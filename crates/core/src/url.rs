@@ -46,7 +46,10 @@ mod tests {
 
     #[test]
     fn form_values_escape_everything_reserved() {
-        assert_eq!(encode_form_value("way(1,2);out:json"), "way%281%2C2%29%3Bout%3Ajson");
+        assert_eq!(
+            encode_form_value("way(1,2);out:json"),
+            "way%281%2C2%29%3Bout%3Ajson"
+        );
         assert_eq!(encode_form_value("Grand Junction"), "Grand%20Junction");
         assert_eq!(encode_form_value("AZaz09-_.~"), "AZaz09-_.~");
     }

@@ -325,10 +325,7 @@ mod tests {
         bad.extend_from_slice(&u64::MAX.to_le_bytes());
         bad.extend_from_slice(&1u32.to_le_bytes());
         bad.extend_from_slice(&z[z.len() - 22..]);
-        assert!(matches!(
-            ZipArchive::parse(&bad),
-            Err(ZipError::Corrupt(_))
-        ));
+        assert!(matches!(ZipArchive::parse(&bad), Err(ZipError::Corrupt(_))));
     }
 
     #[test]

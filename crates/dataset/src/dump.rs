@@ -160,8 +160,7 @@ fn camera(v: &Value) -> Option<Camera> {
 /// own order is a Python dict's, which nothing downstream relies on).
 pub fn parse_dump(bytes: &[u8]) -> Result<Vec<View>, DumpError> {
     let json = python_json_to_json(bytes);
-    let root: Value =
-        serde_json::from_slice(&json).map_err(|e| DumpError(e.to_string()))?;
+    let root: Value = serde_json::from_slice(&json).map_err(|e| DumpError(e.to_string()))?;
     let seqs = root
         .as_object()
         .ok_or_else(|| DumpError("the top level is not an object of sequences".into()))?;
@@ -194,7 +193,6 @@ pub fn parse_dump(bytes: &[u8]) -> Result<Vec<View>, DumpError> {
     out.sort_by(|a, b| (&a.sequence, &a.view).cmp(&(&b.sequence, &b.view)));
     Ok(out)
 }
-
 
 #[cfg(test)]
 mod tests {
@@ -243,9 +241,6 @@ mod tests {
         );
         assert_eq!(c.params, vec![400.0, 400.0, 256.0, 192.0]);
         assert!(matches!(parse_dump(b"[1, 2]"), Err(DumpError(_))));
-        assert!(matches!(
-            parse_dump(b"{\"a\": "),
-            Err(DumpError(_))
-        ));
+        assert!(matches!(parse_dump(b"{\"a\": "), Err(DumpError(_))));
     }
 }

@@ -320,7 +320,10 @@ impl fmt::Display for SplitProblem {
                 write!(f, "{stage}: place {scene:?} is not listed")
             }
             SplitProblem::Empty { stage, scene } => {
-                write!(f, "{stage}/{scene}: empty list (MIA's data module cannot load it)")
+                write!(
+                    f,
+                    "{stage}/{scene}: empty list (MIA's data module cannot load it)"
+                )
             }
             SplitProblem::StringIds {
                 stage,
@@ -333,10 +336,9 @@ impl fmt::Display for SplitProblem {
             SplitProblem::NotAnInteger { scene, id } => {
                 write!(f, "{scene}: id {id:?} is not an integer")
             }
-            SplitProblem::NotOnDisk { scene, id } => write!(
-                f,
-                "{scene}: image {id} lacks its photo or a mask"
-            ),
+            SplitProblem::NotOnDisk { scene, id } => {
+                write!(f, "{scene}: image {id} lacks its photo or a mask")
+            }
             SplitProblem::TwoStages { scene, id, stages } => write!(
                 f,
                 "{scene}: image {id} is in both {} and {}",
@@ -377,7 +379,11 @@ mod tests {
             br#"{"train": {"x": [1.5]}}"#,
             b"{",
         ] {
-            assert!(Splits::parse(bad).is_err(), "{}", String::from_utf8_lossy(bad));
+            assert!(
+                Splits::parse(bad).is_err(),
+                "{}",
+                String::from_utf8_lossy(bad)
+            );
         }
     }
 
@@ -400,8 +406,10 @@ mod tests {
     #[test]
     fn every_rule_broken_is_reported() {
         // The file of the issue: an empty test list.
-        let s = Splits::parse(br#"{"train": {"monaco": [1, 2]}, "val": {"monaco": [3]}, "test": {"monaco": []}}"#)
-            .unwrap();
+        let s = Splits::parse(
+            br#"{"train": {"monaco": [1, 2]}, "val": {"monaco": [3]}, "test": {"monaco": []}}"#,
+        )
+        .unwrap();
         assert_eq!(
             s.check(|_, _| true),
             vec![SplitProblem::Empty {
@@ -421,7 +429,8 @@ mod tests {
             scene: "b".into()
         }));
         assert!(
-            !p.iter().any(|x| matches!(x, SplitProblem::MissingScene { stage, .. } if stage == "extra")),
+            !p.iter()
+                .any(|x| matches!(x, SplitProblem::MissingScene { stage, .. } if stage == "extra")),
             "stages MIA does not read need not list every place: {p:?}"
         );
         assert!(has(&SplitProblem::StringIds {
@@ -437,7 +446,9 @@ mod tests {
             scene: "a".into(),
             id: "4".into()
         }));
-        assert!(p.iter().any(|x| matches!(x, SplitProblem::TwoStages { id, .. } if id == "2")));
+        assert!(p
+            .iter()
+            .any(|x| matches!(x, SplitProblem::TwoStages { id, .. } if id == "2")));
         for x in &p {
             assert!(!x.to_string().is_empty());
         }

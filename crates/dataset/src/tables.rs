@@ -87,10 +87,7 @@ pub fn image_points(points: &[ImagePoint]) -> Result<Table, TableError> {
 
 /// `image_metadata*.parquet`: one row per image entity, `make`/`model`
 /// normalised when `normalise` (all files but MIA's chunk checkpoints).
-pub fn image_metadata(
-    entities: &[ImageEntity],
-    normalise: bool,
-) -> Result<Table, TableError> {
+pub fn image_metadata(entities: &[ImageEntity], normalise: bool) -> Result<Table, TableError> {
     let e = entities;
     let utf8 = |name: &str, f: &dyn Fn(&ImageEntity) -> Option<String>| {
         Column::utf8(name, e.iter().map(f).collect())
@@ -126,7 +123,10 @@ pub fn image_metadata(
             col::HEIGHT,
             e.iter().map(|x| x.height.map(i64::from)).collect(),
         ),
-        Column::int64(col::WIDTH, e.iter().map(|x| x.width.map(i64::from)).collect()),
+        Column::int64(
+            col::WIDTH,
+            e.iter().map(|x| x.width.map(i64::from)).collect(),
+        ),
         list("camera_parameters", &|x| x.camera_parameters.clone()),
         utf8(col::CAMERA_TYPE, &|x| x.camera_type.clone()),
         Column::int64(col::CAPTURED_AT, e.iter().map(|x| x.captured_at).collect()),
@@ -199,7 +199,22 @@ pub struct Metadata {
 /// image id (the `id` column, or pandas' index column where `id` became
 /// the index).
 pub fn parse_metadata(bytes: &[u8]) -> Result<HashMap<String, Metadata>, TableError> {
-    let t = Table::from_parquet(bytes)?;
+    let t = Table::from_parquet_columns(
+        bytes,
+        &[
+            col::ID,
+            col::PANDAS_INDEX,
+            col::MAKE,
+            col::MODEL,
+            col::CAMERA_TYPE,
+            col::CREATOR_USERNAME,
+            col::WIDTH,
+            col::HEIGHT,
+            col::CAPTURED_AT,
+            col::COMPUTED_COMPASS_ANGLE,
+            col::QUALITY_SCORE,
+        ],
+    )?;
     let ids = t
         .utf8(col::ID)
         .or_else(|_| t.utf8(col::PANDAS_INDEX))

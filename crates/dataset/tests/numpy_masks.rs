@@ -32,7 +32,7 @@ fn python(dir: &Path, script: &str) {
 /// The pattern both sides compute: channel c of pixel (r, k) is set when
 /// (7r + 3k + c) is a multiple of 5; visibility is 127 on odd rows.
 fn expected(r: usize, k: usize, c: usize) -> bool {
-    (7 * r + 3 * k + c) % 5 == 0
+    (7 * r + 3 * k + c).is_multiple_of(5)
 }
 
 const SCRIPT: &str = r#"
@@ -66,7 +66,11 @@ fn npz_and_npy_from_numpy_read_the_same() {
         for r in (0..224).step_by(13) {
             for k in (0..224).step_by(11) {
                 for (ch, class) in BevClass::ALL.iter().enumerate() {
-                    assert_eq!(m.get(r, k, *class), expected(r, k, ch), "{file} ({r}, {k}, {ch})");
+                    assert_eq!(
+                        m.get(r, k, *class),
+                        expected(r, k, ch),
+                        "{file} ({r}, {k}, {ch})"
+                    );
                 }
             }
         }

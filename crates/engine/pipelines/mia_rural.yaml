@@ -1,5 +1,5 @@
 # MIA's rural filter pipeline (the urban one without the camera-model
-# filter), as spec §2.3 lists it (mapit's own copy, so
+# filter), with the values MIA ships (mapit's own copy, so
 # `filter_pipeline = "mia"` works without a MIA checkout).
 filter_pipeline:
   name: "mia"

@@ -4,31 +4,19 @@
 //! The YAML below has the exact shape of MIA's `mia/fpv/filter_pipelines/*.yaml`
 //! (block mappings, `- function:` items, quoted strings, Python-style
 //! `True`/`False`, trailing spaces after `keys:`/`lst:`), with the stages and
-//! values listed in the spec (§2.3). Expected yields were computed
+//! values of MIA's shipped `mia.yaml`. Expected yields were computed
 //! independently with numpy from the same JSON files.
 
 #![allow(clippy::needless_range_loop)]
 
 use mapit_engine::config::{builtin_pipeline, pipeline_from_yaml};
 use mapit_mapillary::filters::{Column, FilterFn, Scalar, StageYield};
-use mapit_mapillary::graph::{parse_image, parse_image_ids, ImageEntity};
+use mapit_mapillary::graph::ImageEntity;
 
-/// The eight recorded Graph entities of sequence 7nfcwfvjdtphz7yj6zat6a, in
-/// the order of the recorded `image_ids` listing.
-fn entities() -> Vec<ImageEntity> {
-    let dir = mapit_fixtures::path("mapillary/graph");
-    let ids = parse_image_ids(
-        200,
-        &std::fs::read(dir.join("image_ids/7nfcwfvjdtphz7yj6zat6a.json")).unwrap(),
-    )
-    .unwrap();
-    ids.iter()
-        .map(|id| {
-            let body = std::fs::read(dir.join(format!("{id}.json"))).unwrap();
-            parse_image(200, &body, Some(id)).unwrap()
-        })
-        .collect()
-}
+// The recorded entities, read as the Mapillary crate's own tests read them.
+#[path = "../../mapillary/tests/common/mod.rs"]
+mod mapillary_common;
+use mapillary_common::entities;
 
 const MODELS: [&str; 20] = [
     "hdr-as200v",
@@ -140,7 +128,10 @@ fn mia_yaml_parses_to_the_spec_pipeline() {
     let rural = pipeline_from_yaml(&mia_yaml(false)).unwrap();
     assert_eq!(rural.filters.len(), 6);
     // The engine's built-in copies are these pipelines.
-    assert_eq!(pipeline_from_yaml(builtin_pipeline("mia").unwrap()).unwrap(), p);
+    assert_eq!(
+        pipeline_from_yaml(builtin_pipeline("mia").unwrap()).unwrap(),
+        p
+    );
     assert_eq!(
         pipeline_from_yaml(builtin_pipeline("mia_rural").unwrap()).unwrap(),
         rural

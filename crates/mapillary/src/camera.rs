@@ -443,11 +443,7 @@ impl PinholeCamera {
 /// quirk of §3.4 is kept), `b = normalize(n/f, 1)`, and the source is
 /// `N·model.project(b) + (w/2, h/2)`. Fisheye images become the rectilinear
 /// view with the same focal.
-pub fn undistortion_map(
-    model: &CameraModel,
-    w: u32,
-    h: u32,
-) -> Result<SampleMap, CameraError> {
+pub fn undistortion_map(model: &CameraModel, w: u32, h: u32) -> Result<SampleMap, CameraError> {
     let focal = model
         .focal()
         .ok_or(CameraError::NotUndistortable(model.name()))?;

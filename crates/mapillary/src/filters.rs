@@ -10,8 +10,8 @@
 //! The record types of this crate implement [`Columns`]:
 //! [`ImageEntity`] (the Graph metadata of Stage
 //! 2/3) and [`ImagePoint`] (tile points, for
-//! filtering on `captured_at`/`is_pano` *before* any metadata request, MIA
-//! weakness §6.21). Column names are MIA's flattened DataFrame names
+//! filtering on `captured_at`/`is_pano` *before* any metadata request, which
+//! MIA never did). Column names are MIA's flattened DataFrame names
 //! ([`Column`]): `computed_geometry.coordinates`, `sfm_cluster.id`, …; `make`
 //! and `model` read normalised ([`normalize_make_model`]), as in MIA's
 //! `image_metadata.parquet`.
@@ -21,11 +21,11 @@
 //! `exclude: true`, where `~isin` keeps it.
 //!
 //! Deviations from MIA, each documented where it applies:
-//! [`FilterFn::Date`] thresholds are in UTC (§6.7); a key that is not a
+//! [`FilterFn::Date`] thresholds are in UTC; a key that is not a
 //! known column, an unknown keyword or a stub filter is rejected when the
 //! pipeline is loaded, not mid-run; [`FilterFn::ProcessingFields`] (a mapit
 //! addition) drops the records that would make MIA's Stage 5 lose a whole
-//! sequence (§6.5); a non-sequential pipeline over zero records reports
+//! sequence; a non-sequential pipeline over zero records reports
 //! instead of dividing by zero.
 
 use std::borrow::Cow;
@@ -349,7 +349,7 @@ pub enum FilterFn {
     /// `captured_at` with thresholds at 1 January 00:00 of each year.
     ///
     /// **Deviation:** MIA builds the thresholds from a naive `datetime`, so
-    /// they depend on the machine's time zone (§6.7); here they are always
+    /// they depend on the machine's time zone; here they are always
     /// UTC (2017 → 1 483 228 800 000 ms, MIA's value under Docker's UTC).
     /// MIA's quirks are kept: the upper bound is 1 January of `to_year`
     /// (not 31 December), and `from_year == to_year` keeps only images taken
@@ -391,7 +391,7 @@ pub enum FilterFn {
     /// a finite `computed_altitude`, `camera_parameters` of 3 finite numbers
     /// (perspective/fisheye), and a `computed_geometry` position. In MIA one
     /// record lacking these aborts its whole sequence, and a NaN altitude
-    /// silently stops keyframe selection (§2.4, §6.5).
+    /// silently stops keyframe selection.
     ProcessingFields,
 }
 
@@ -855,7 +855,10 @@ impl Args<'_> {
                 Arg::Int(i) => Ok(Scalar::Num(*i as f64)),
                 Arg::Float(f) => Ok(Scalar::Num(*f)),
                 Arg::Bool(b) => Ok(Scalar::Bool(*b)),
-                other => Err(ArgError::of(key, format!("`{key}` holds {}", other.type_name()))),
+                other => Err(ArgError::of(
+                    key,
+                    format!("`{key}` holds {}", other.type_name()),
+                )),
             })
             .collect::<Result<Vec<_>, _>>()
             .map(Some)
@@ -868,7 +871,7 @@ mod tests {
 
     #[test]
     fn spec_vectors() {
-        // §7
+        // MIA's own results.
         assert_eq!(angle_dist(359.0, 5.0), 6.0);
         assert_eq!(angle_dist(5.0, 359.0), 6.0);
         assert_eq!(angle_dist(190.0, 10.0), 180.0);
@@ -876,7 +879,7 @@ mod tests {
         let d = haversine(-79.9050, 40.4300, -79.90503, 40.43002);
         assert!((d - 3.3792).abs() < 5e-5, "{d}");
         assert!(!compare(d, 3.0, true), "3.3792 m is rejected at 3 m");
-        // §5 entity: angle discrepancy 2.6°, location discrepancy 2.0276 m.
+        // A recorded MIA sample entity: angle discrepancy 2.6°, location discrepancy 2.0276 m.
         assert!((angle_dist(90.1, 87.5) - 2.6).abs() < 1e-9);
         let d = haversine(-79.905, 40.43, -79.90502, 40.43001);
         assert!((d - 2.0276).abs() < 5e-5, "{d}");
@@ -903,7 +906,10 @@ mod tests {
             &args(&[
                 ("name", Arg::Str("camera_type_filter".into())),
                 ("key", Arg::Str("camera_type".into())),
-                ("lst", Arg::List(vec![Arg::Str("perspective".into()), Arg::Int(3)])),
+                (
+                    "lst",
+                    Arg::List(vec![Arg::Str("perspective".into()), Arg::Int(3)]),
+                ),
             ]),
         )
         .unwrap();
@@ -917,12 +923,40 @@ mod tests {
             }
         );
         for (function, a, key, needle) in [
-            ("angle_discrip_filter", args(&[("thresh", Arg::Str("20".into()))]), Some("thresh"), "expected a number"),
+            (
+                "angle_discrip_filter",
+                args(&[("thresh", Arg::Str("20".into()))]),
+                Some("thresh"),
+                "expected a number",
+            ),
             ("angle_discrip_filter", args(&[]), None, "missing `thresh`"),
-            ("date_filter", args(&[("from_year", Arg::Float(2017.5))]), Some("from_year"), "not a year"),
-            ("value_missing_filter", args(&[("keys", Arg::List(vec![Arg::Str("colour".into())]))]), Some("keys"), "unknown column"),
-            ("loc_discrip_filter", args(&[("thresh", Arg::Int(3)), ("less", Arg::Bool(true))]), Some("less"), "unexpected argument `less`"),
-            ("value_in_list_filter", args(&[("key", Arg::Str("model".into())), ("lst", Arg::Other("a mapping"))]), Some("lst"), "is a mapping"),
+            (
+                "date_filter",
+                args(&[("from_year", Arg::Float(2017.5))]),
+                Some("from_year"),
+                "not a year",
+            ),
+            (
+                "value_missing_filter",
+                args(&[("keys", Arg::List(vec![Arg::Str("colour".into())]))]),
+                Some("keys"),
+                "unknown column",
+            ),
+            (
+                "loc_discrip_filter",
+                args(&[("thresh", Arg::Int(3)), ("less", Arg::Bool(true))]),
+                Some("less"),
+                "unexpected argument `less`",
+            ),
+            (
+                "value_in_list_filter",
+                args(&[
+                    ("key", Arg::Str("model".into())),
+                    ("lst", Arg::Other("a mapping")),
+                ]),
+                Some("lst"),
+                "is a mapping",
+            ),
             ("sequence_sparsity_filter", args(&[]), None, "stub"),
             ("no_such_filter", args(&[]), None, "unknown filter function"),
         ] {

@@ -320,7 +320,10 @@ impl Polygon {
         let ring = |r: &Vec<[f64; 2]>| {
             geo::LineString::from(r.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>())
         };
-        let exterior = rings.first().map(ring).unwrap_or_else(|| geo::LineString(Vec::new()));
+        let exterior = rings
+            .first()
+            .map(ring)
+            .unwrap_or_else(|| geo::LineString(Vec::new()));
         let holes = rings.iter().skip(1).map(ring).collect();
         Polygon {
             shape: geo::Polygon::new(exterior, holes),

@@ -12,10 +12,9 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use mapit_mapillary::camera::{
-    remap_bilinear, resize_area, scaled_size, undistort_and_scale, undistortion_map, CameraModel,
-    Rgb8Image,
-};
+use mapit_mapillary::camera::{scaled_size, undistort_and_scale, undistortion_map, CameraModel};
+use mapit_photo::resample::{remap_bilinear, resize_area};
+use mapit_photo::Rgb8Image;
 
 fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
     let mut h: u64 = 0xcbf29ce484222325;

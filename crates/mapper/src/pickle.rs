@@ -11,7 +11,7 @@
 //! archive's `data/<key>` entry.
 
 use std::cell::RefCell;
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::rc::Rc;
 
 /// Why a pickle stream could not be decoded.
@@ -187,6 +187,9 @@ struct Vm<'a> {
     stack: Vec<Value>,
     marks: Vec<usize>,
     memo: HashMap<u64, Value>,
+    /// Every list, dict and object built, to break cycles among those the
+    /// result does not reach (see [`load`]).
+    made: Vec<Value>,
 }
 
 impl<'a> Vm<'a> {
@@ -280,6 +283,27 @@ impl<'a> Vm<'a> {
         }
     }
 
+    fn made(&mut self, v: Value) -> Value {
+        self.made.push(v.clone());
+        v
+    }
+
+    fn list(&mut self, items: Vec<Value>) -> Value {
+        self.made(Value::List(Rc::new(RefCell::new(items))))
+    }
+
+    fn dict(&mut self, pairs: Vec<(Value, Value)>) -> Value {
+        self.made(Value::Dict(Rc::new(RefCell::new(pairs))))
+    }
+
+    fn object(&mut self, class: (String, String), args: Vec<Value>) -> Value {
+        self.made(Value::Object(Rc::new(RefCell::new(Object {
+            class,
+            args,
+            state: None,
+        }))))
+    }
+
     fn memo_put(&mut self, k: u64) -> Result<(), PickleError> {
         let v = self.top()?.clone();
         self.memo.insert(k, v);
@@ -324,14 +348,10 @@ impl<'a> Vm<'a> {
     }
 
     /// Applies a callable; only data-building callables are interpreted.
-    fn call(&self, callable: Value, args: Vec<Value>) -> Result<Value, PickleError> {
+    fn call(&mut self, callable: Value, args: Vec<Value>) -> Result<Value, PickleError> {
         let Value::Global(g) = &callable else {
             // Calling the result of another call: keep it opaque.
-            return Ok(Value::Object(Rc::new(RefCell::new(Object {
-                class: ("?".into(), "?".into()),
-                args,
-                state: None,
-            }))));
+            return Ok(self.object(("?".into(), "?".into()), args));
         };
         match (g.0.as_str(), g.1.as_str()) {
             ("torch._utils", "_rebuild_tensor_v2" | "_rebuild_tensor" | "_rebuild_tensor_v3") => {
@@ -354,13 +374,9 @@ impl<'a> Vm<'a> {
                         }
                     }
                 }
-                Ok(Value::Dict(Rc::new(RefCell::new(pairs))))
+                Ok(self.dict(pairs))
             }
-            _ => Ok(Value::Object(Rc::new(RefCell::new(Object {
-                class: (g.0.clone(), g.1.clone()),
-                args,
-                state: None,
-            })))),
+            _ => Ok(self.object((g.0.clone(), g.1.clone()), args)),
         }
     }
 
@@ -393,7 +409,7 @@ impl<'a> Vm<'a> {
         }
     }
 
-    fn run(mut self) -> Result<Value, PickleError> {
+    fn run(&mut self) -> Result<Value, PickleError> {
         loop {
             self.op_at = self.pos;
             let op = self.u8()?;
@@ -513,12 +529,14 @@ impl<'a> Vm<'a> {
                     let items = self.stack.split_off(self.stack.len() - n);
                     self.stack.push(Value::Tuple(Rc::new(items)));
                 }
-                b']' | 0x8f => self
-                    .stack
-                    .push(Value::List(Rc::new(RefCell::new(Vec::new())))),
+                b']' | 0x8f => {
+                    let v = self.list(Vec::new());
+                    self.stack.push(v);
+                }
                 b'l' | 0x91 => {
                     let items = self.pop_mark()?;
-                    self.stack.push(Value::List(Rc::new(RefCell::new(items))));
+                    let v = self.list(items);
+                    self.stack.push(v);
                 }
                 b'a' => {
                     let v = self.pop()?;
@@ -536,9 +554,10 @@ impl<'a> Vm<'a> {
                         _ => return self.err("APPENDS to a non-list"),
                     }
                 }
-                b'}' => self
-                    .stack
-                    .push(Value::Dict(Rc::new(RefCell::new(Vec::new())))),
+                b'}' => {
+                    let v = self.dict(Vec::new());
+                    self.stack.push(v);
+                }
                 b'd' => {
                     let items = self.pop_mark()?;
                     if items.len() % 2 != 0 {
@@ -549,7 +568,8 @@ impl<'a> Vm<'a> {
                     while let (Some(k), Some(v)) = (it.next(), it.next()) {
                         pairs.push((k, v));
                     }
-                    self.stack.push(Value::Dict(Rc::new(RefCell::new(pairs))));
+                    let v = self.dict(pairs);
+                    self.stack.push(v);
                 }
                 b's' => {
                     let v = self.pop()?;
@@ -681,16 +701,97 @@ impl<'a> Vm<'a> {
 }
 
 /// Decodes one pickle stream.
+///
+/// A pickle can make containers that hold themselves (`SETITEM` of a dict
+/// into itself; OmegaConf nodes keep their `_parent`), which `Rc` never
+/// frees. The VM empties every container it built that the result does not
+/// reach (all of them on an error); a caller done with the result calls
+/// [`unlink`].
 pub fn load(data: &[u8]) -> Result<Value, PickleError> {
-    Vm {
+    let mut vm = Vm {
         data,
         pos: 0,
         op_at: 0,
         stack: Vec::new(),
         marks: Vec::new(),
         memo: HashMap::new(),
+        made: Vec::new(),
+    };
+    let result = vm.run();
+    let keep = match &result {
+        Ok(root) => reachable(root).0,
+        Err(_) => HashSet::new(),
+    };
+    for v in &vm.made {
+        if address(v).is_some_and(|a| !keep.contains(&a)) {
+            clear(v);
+        }
     }
-    .run()
+    result
+}
+
+/// Empties every list, dict and object reachable from `value`, so that
+/// reference cycles among them are freed.
+pub fn unlink(value: &Value) {
+    reachable(value).1.iter().for_each(clear);
+}
+
+fn address(v: &Value) -> Option<*const ()> {
+    match v {
+        Value::List(l) => Some(Rc::as_ptr(l).cast()),
+        Value::Dict(d) => Some(Rc::as_ptr(d).cast()),
+        Value::Object(o) => Some(Rc::as_ptr(o).cast()),
+        Value::Tuple(t) => Some(Rc::as_ptr(t).cast()),
+        _ => None,
+    }
+}
+
+/// The containers and tuples reachable from `root`, each once. Iterative,
+/// so deep nesting cannot overflow the stack, and shared tuples are not
+/// walked again.
+fn reachable(root: &Value) -> (HashSet<*const ()>, Vec<Value>) {
+    let mut seen = HashSet::new();
+    let mut found = Vec::new();
+    let mut todo = vec![root.clone()];
+    while let Some(v) = todo.pop() {
+        match address(&v) {
+            Some(a) if seen.insert(a) => {}
+            _ => continue,
+        }
+        match &v {
+            Value::List(l) => todo.extend(l.borrow().iter().cloned()),
+            Value::Dict(d) => {
+                for (k, x) in d.borrow().iter() {
+                    todo.push(k.clone());
+                    todo.push(x.clone());
+                }
+            }
+            Value::Object(o) => {
+                let o = o.borrow();
+                todo.extend(o.args.iter().cloned());
+                todo.extend(o.state.clone());
+            }
+            Value::Tuple(t) => todo.extend(t.iter().cloned()),
+            _ => {}
+        }
+        found.push(v);
+    }
+    (seen, found)
+}
+
+/// Empties one container; its children stay alive where anything else
+/// holds them.
+fn clear(v: &Value) {
+    match v {
+        Value::List(l) => l.borrow_mut().clear(),
+        Value::Dict(d) => d.borrow_mut().clear(),
+        Value::Object(o) => {
+            let mut o = o.borrow_mut();
+            o.args.clear();
+            o.state = None;
+        }
+        _ => {}
+    }
 }
 
 /// The named tensors of a checkpoint: `root["state_dict"]` if present,

@@ -145,7 +145,10 @@ impl Weights {
             .clone();
         let prefix = &pkl[..pkl.len() - "data.pkl".len()];
         let root = pickle::load(&zip.read(&pkl)?)?;
-        let refs = pickle::state_dict_tensors(&root).ok_or(WeightsError::NoStateDict)?;
+        let refs = pickle::state_dict_tensors(&root);
+        // The tensor views hold no containers: the rest can go.
+        pickle::unlink(&root);
+        let refs = refs.ok_or(WeightsError::NoStateDict)?;
         if refs.is_empty() {
             return Err(WeightsError::NoStateDict);
         }

@@ -52,10 +52,13 @@ pub fn parse_places(body: &[u8]) -> Result<Vec<Place>, NominatimError> {
     Ok(arr
         .iter()
         .filter_map(|p| {
-            let bbox = p.get("boundingbox").and_then(Value::as_array).and_then(|b| {
-                let v: Vec<f64> = b.iter().map(number).collect::<Option<_>>()?;
-                <[f64; 4]>::try_from(v).ok()
-            });
+            let bbox = p
+                .get("boundingbox")
+                .and_then(Value::as_array)
+                .and_then(|b| {
+                    let v: Vec<f64> = b.iter().map(number).collect::<Option<_>>()?;
+                    <[f64; 4]>::try_from(v).ok()
+                });
             Some(Place {
                 name: p
                     .get("display_name")
@@ -101,7 +104,13 @@ mod tests {
     #[test]
     fn what_is_not_a_list_of_places_is_an_error() {
         assert!(parse_places(b"[]").unwrap().is_empty());
-        assert!(matches!(parse_places(b"<html>"), Err(NominatimError::NotJson(_))));
-        assert_eq!(parse_places(b"{\"error\": 1}"), Err(NominatimError::NotAList));
+        assert!(matches!(
+            parse_places(b"<html>"),
+            Err(NominatimError::NotJson(_))
+        ));
+        assert_eq!(
+            parse_places(b"{\"error\": 1}"),
+            Err(NominatimError::NotAList)
+        );
     }
 }

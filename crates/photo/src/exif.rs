@@ -84,12 +84,9 @@ fn rationals(v: &Value) -> Option<Vec<f64>> {
         Value::SRational(r) => Some(r.iter().map(|r| r.to_f64()).collect()),
         Value::Double(d) => Some(d.clone()),
         Value::Float(f) => Some(f.iter().map(|&f| f64::from(f)).collect()),
-        Value::Byte(_) | Value::Short(_) | Value::Long(_) => Some(
-            (0..)
-                .map_while(|i| v.get_uint(i))
-                .map(f64::from)
-                .collect(),
-        ),
+        Value::Byte(_) | Value::Short(_) | Value::Long(_) => {
+            Some((0..).map_while(|i| v.get_uint(i)).map(f64::from).collect())
+        }
         _ => None,
     }
 }
@@ -117,7 +114,11 @@ impl Exif {
                 .map_err(|e| ExifError(e.to_string()))?,
         };
         let get = |tag: Tag| parsed.get_field(tag, In::PRIMARY).map(|f| &f.value);
-        let number = |tag: Tag| get(tag).and_then(rationals).and_then(|v| v.first().copied());
+        let number = |tag: Tag| {
+            get(tag)
+                .and_then(rationals)
+                .and_then(|v| v.first().copied())
+        };
         // Degrees, minutes, seconds, signed by the reference letter.
         let dms = |tag: Tag, reference: Tag, negative: u8, max: f64| -> Option<f64> {
             let v = get(tag).and_then(rationals)?;

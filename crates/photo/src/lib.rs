@@ -7,7 +7,8 @@
 //! photo). So they all accept the same files and see the same pixels. No
 //! I/O; builds for `wasm32-unknown-unknown`.
 //!
-//! - [`decode`]: JPEG or PNG (sniffed from the first bytes) → [`Photo`]:
+//! - [`decode`]: JPEG or PNG (sniffed from the first bytes; PNG with the
+//!   default `png` feature, which the browser app leaves out) → [`Photo`]:
 //!   the image turned upright by its EXIF Orientation, the orientation that
 //!   was applied, and the [`Exif`] fields about the camera (GPS position and
 //!   altitude, GPSImgDirection, FocalLength, FocalLengthIn35mmFilm, the
@@ -24,7 +25,10 @@
 //! Decoding and orientation use the `image` crate (JPEG through zune-jpeg
 //! 0.5, which reads every fixture photo, including the ones with an Adobe
 //! APP14 segment that zune-jpeg 0.4 refused; PNG through `png`), with only
-//! those two formats compiled in. `image` hands over the raw EXIF block but
+//! those two formats compiled in. In wasm32 (release, size-optimised), JPEG
+//! decoding with orientation through `image` takes about 80 KB more than
+//! zune-jpeg called directly; that buys one maintained decoding and
+//! orientation path for both formats. PNG adds about 130 KB. `image` hands over the raw EXIF block but
 //! parses only the orientation out of it, so the other tags are read by
 //! `kamadak-exif`: a maintained, dependency-light, pure-Rust EXIF/TIFF
 //! parser that tolerates the slightly broken EXIF phones write
@@ -69,6 +73,9 @@ pub enum PhotoError {
     /// Neither a JPEG SOI marker nor a PNG signature.
     #[error("not a JPEG or PNG file")]
     NotAnImage,
+    /// A format this build leaves out (PNG without the `png` feature).
+    #[error("{0} files are not supported in this build")]
+    Unsupported(&'static str),
     /// The header claims a size over the limit.
     #[error("{format} of {width}×{height} is larger than {max} px on a side")]
     TooLarge {

@@ -63,21 +63,31 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 #[test]
 fn every_fixture_photo_decodes_to_pillows_pixels() {
     // Lund 18–29 carry the Adobe APP14 segment zune-jpeg 0.4 refused.
-    let names: Vec<PathBuf> = (1..=29)
-        .map(|n| mapit_fixtures::path(&format!("images/lund/{n:02}.jpg")))
-        .chain((1..=3).map(|n| mapit_fixtures::path(&format!("images/berlin/{n:02}.jpg"))))
-        .collect();
+    // Sizes from the fixture README.
+    let (names, sizes): (Vec<PathBuf>, Vec<(u32, u32)>) = (1..=29)
+        .map(|n| (format!("images/lund/{n:02}.jpg"), (1024, 768)))
+        .chain((1..=3).map(|n| (format!("images/berlin/{n:02}.jpg"), (3264, 2448))))
+        .map(|(name, size)| (mapit_fixtures::path(&name), size))
+        .unzip();
     let dir = tmp("pixels");
     let mut args = vec!["pixels", dir.to_str().unwrap()];
     args.extend(names.iter().map(|p| p.to_str().unwrap()));
     pillow(&args);
+    let mut worst = (0.0f64, 0u8);
     for (i, name) in names.iter().enumerate() {
         let ours = decode_rgb(&read(name), 4096).unwrap_or_else(|e| panic!("{name:?}: {e}"));
+        assert_eq!((ours.width, ours.height), sizes[i], "{name:?}");
         let theirs = read(&dir.join(format!("{i}.rgb")));
-        // Two decoders agree up to IDCT and chroma-upsampling rounding.
+        // Two decoders agree up to IDCT and chroma-upsampling rounding
+        // (measured: mean 0.21, largest 5).
         let (mean, max) = diff(&ours.data, &theirs);
-        assert!(mean < 1.0 && max < 48, "{name:?}: mean {mean}, max {max}");
+        assert!(mean < 0.5 && max <= 8, "{name:?}: mean {mean}, max {max}");
+        worst = (worst.0.max(mean), worst.1.max(max));
     }
+    eprintln!(
+        "against Pillow: worst mean |Δ| {:.3}, worst max |Δ| {}",
+        worst.0, worst.1
+    );
 }
 
 /// The tags the written photos carry.
@@ -89,7 +99,12 @@ fn an_orientation_6_photo_comes_out_upright_with_its_camera_turned() {
     let dir = tmp("orient6");
     let src = mapit_fixtures::path("images/lund/07.jpg");
     let out = dir.join("portrait.jpg");
-    pillow(&["write", src.to_str().unwrap(), out.to_str().unwrap(), SPEC_6]);
+    pillow(&[
+        "write",
+        src.to_str().unwrap(),
+        out.to_str().unwrap(),
+        SPEC_6,
+    ]);
 
     let bytes = read(&out);
     let photo = decode(&bytes, 4096).unwrap();
@@ -102,7 +117,10 @@ fn an_orientation_6_photo_comes_out_upright_with_its_camera_turned() {
     assert!(mean < 3.0, "upright vs the original: mean {mean}");
     let shown_by_pillow = read(&out.with_extension("jpg.rgb"));
     let (mean, _) = diff(&photo.image.data, &shown_by_pillow);
-    assert!(mean < 1.0, "upright vs Pillow's exif_transpose: mean {mean}");
+    assert!(
+        mean < 1.0,
+        "upright vs Pillow's exif_transpose: mean {mean}"
+    );
 
     // A camera of the upright photo, off-centre and fx ≠ fy, as the stored
     // (portrait) buffer sees it: turning 90° counter-clockwise takes the
@@ -119,14 +137,24 @@ fn an_orientation_6_photo_comes_out_upright_with_its_camera_turned() {
     let exif = photo.exif;
     assert_eq!(photo.exif_error, None);
     let gps = exif.gps.unwrap();
-    assert!(close(gps.lat, 55.0 + 41.0 / 60.0 + 53.28 / 3600.0, 1e-7), "{gps:?}");
-    assert!(close(gps.lon, 13.0 + 11.0 / 60.0 + 2.5 / 3600.0, 1e-7), "{gps:?}");
+    assert!(
+        close(gps.lat, 55.0 + 41.0 / 60.0 + 53.28 / 3600.0, 1e-7),
+        "{gps:?}"
+    );
+    assert!(
+        close(gps.lon, 13.0 + 11.0 / 60.0 + 2.5 / 3600.0, 1e-7),
+        "{gps:?}"
+    );
     assert!(close(gps.altitude.unwrap(), 12.5, 1e-9), "{gps:?}");
     let dir = exif.direction.unwrap();
     assert!(close(dir.degrees, 271.5, 1e-9) && dir.north == North::True);
     assert!(close(exif.focal_length_mm.unwrap(), 4.25, 1e-9));
     assert_eq!(exif.focal_length_35mm, Some(28.0));
-    assert!(close(exif.focal_ratio(photo.stored_size).unwrap(), 28.0 / 36.0, 1e-12));
+    assert!(close(
+        exif.focal_ratio(photo.stored_size).unwrap(),
+        28.0 / 36.0,
+        1e-12
+    ));
 }
 
 #[test]
@@ -134,18 +162,32 @@ fn an_orientation_8_photo_south_west_with_a_sensor_size() {
     let dir = tmp("orient8");
     let src = mapit_fixtures::path("images/lund/20.jpg");
     let out = dir.join("portrait.jpg");
-    pillow(&["write", src.to_str().unwrap(), out.to_str().unwrap(), SPEC_8]);
+    pillow(&[
+        "write",
+        src.to_str().unwrap(),
+        out.to_str().unwrap(),
+        SPEC_8,
+    ]);
     let photo = decode(&read(&out), 4096).unwrap();
     assert_eq!(photo.orientation, Orientation::Rotate270);
     assert_eq!((photo.image.width, photo.image.height), (1024, 768));
     let shown_by_pillow = read(&out.with_extension("jpg.rgb"));
     let (mean, _) = diff(&photo.image.data, &shown_by_pillow);
-    assert!(mean < 1.0, "upright vs Pillow's exif_transpose: mean {mean}");
+    assert!(
+        mean < 1.0,
+        "upright vs Pillow's exif_transpose: mean {mean}"
+    );
 
     let exif = photo.exif;
     let gps = exif.gps.unwrap();
-    assert!(close(gps.lat, -(33.0 + 52.0 / 60.0 + 4.5 / 3600.0), 1e-7), "{gps:?}");
-    assert!(close(gps.lon, -(70.0 + 40.0 / 60.0 + 30.0 / 3600.0), 1e-7), "{gps:?}");
+    assert!(
+        close(gps.lat, -(33.0 + 52.0 / 60.0 + 4.5 / 3600.0), 1e-7),
+        "{gps:?}"
+    );
+    assert!(
+        close(gps.lon, -(70.0 + 40.0 / 60.0 + 30.0 / 3600.0), 1e-7),
+        "{gps:?}"
+    );
     assert!(close(gps.altitude.unwrap(), -3.25, 1e-9), "below sea level");
     let d = exif.direction.unwrap();
     assert!(close(d.degrees, 12.75, 1e-9) && d.north == North::Magnetic);
@@ -153,7 +195,11 @@ fn an_orientation_8_photo_south_west_with_a_sensor_size() {
     // 768 × 1024 px at 200 px/mm: a 3.84 × 5.12 mm sensor; 5 mm / 5.12 mm.
     let (w, h) = exif.sensor_size_mm(photo.stored_size).unwrap();
     assert!(close(w, 3.84, 1e-9) && close(h, 5.12, 1e-9), "{w} × {h}");
-    assert!(close(exif.focal_ratio(photo.stored_size).unwrap(), 5.0 / 5.12, 1e-9));
+    assert!(close(
+        exif.focal_ratio(photo.stored_size).unwrap(),
+        5.0 / 5.12,
+        1e-9
+    ));
 }
 
 #[test]
@@ -164,16 +210,32 @@ fn a_real_phones_exif_reads_as_pillow_reads_it() {
     let photo = decode(&read(&src), 4096).unwrap();
     assert_eq!(photo.orientation, Orientation::NoTransforms);
     let gps = photo.exif.gps.unwrap();
-    assert!(close(gps.lat, json_number(&theirs, "lat").unwrap(), 1e-9), "{theirs}");
-    assert!(close(gps.lon, json_number(&theirs, "lon").unwrap(), 1e-9), "{theirs}");
-    assert!(close(gps.altitude.unwrap(), json_number(&theirs, "altitude").unwrap(), 1e-9));
-    assert_eq!(photo.exif.direction.is_none(), json_number(&theirs, "direction").is_none());
+    assert!(
+        close(gps.lat, json_number(&theirs, "lat").unwrap(), 1e-9),
+        "{theirs}"
+    );
+    assert!(
+        close(gps.lon, json_number(&theirs, "lon").unwrap(), 1e-9),
+        "{theirs}"
+    );
+    assert!(close(
+        gps.altitude.unwrap(),
+        json_number(&theirs, "altitude").unwrap(),
+        1e-9
+    ));
+    assert_eq!(
+        photo.exif.direction.is_none(),
+        json_number(&theirs, "direction").is_none()
+    );
     assert!(close(
         photo.exif.focal_length_mm.unwrap(),
         json_number(&theirs, "focal_length").unwrap(),
         1e-9
     ));
-    assert_eq!(photo.exif.focal_length_35mm, json_number(&theirs, "focal_length_35mm"));
+    assert_eq!(
+        photo.exif.focal_length_35mm,
+        json_number(&theirs, "focal_length_35mm")
+    );
 }
 
 #[test]

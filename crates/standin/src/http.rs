@@ -5,7 +5,6 @@
 
 use std::io::{BufRead, Read, Write};
 
-
 /// A parsed request.
 pub(crate) struct Request {
     pub method: String,

@@ -47,9 +47,9 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-pub use routes::Service;
 #[doc(hidden)]
 pub use http::parse_requests;
+pub use routes::Service;
 
 /// A fault to answer a request with instead of the real answer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

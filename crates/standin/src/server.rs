@@ -73,4 +73,3 @@ pub(crate) fn serve_connection(stream: TcpStream, state: &State) {
         }
     }
 }
-

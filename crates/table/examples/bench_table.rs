@@ -58,11 +58,11 @@ fn image_metadata(n: usize) -> Table {
         ("ricoh", "theta z1", "spherical", 0.5),
         ("garmin", "virb 360", "equirectangular", 0.5),
     ];
-    let mut cols: Vec<Vec<Option<String>>> = vec![Vec::with_capacity(n); 10];
+    let mut cols: Vec<Vec<Option<String>>> = vec![Vec::new(); 10];
     let (mut ints, mut floats, mut lists, mut bools) = (
-        vec![Vec::with_capacity(n); 4],
-        vec![Vec::with_capacity(n); 9],
-        vec![Vec::with_capacity(n); 4],
+        vec![Vec::new(); 4],
+        vec![Vec::new(); 9],
+        vec![Vec::new(); 4],
         Vec::with_capacity(n),
     );
     let (mut sequence, mut camera, mut t, mut lon, mut lat) =
@@ -220,6 +220,17 @@ fn main() {
         ms(median(
             || {
                 std::hint::black_box(Table::from_parquet(&bytes).unwrap());
+            },
+            runs
+        ))
+    );
+    // What `mapit stats` reads of this table.
+    let stats_columns = ["make", "model", "camera_type"];
+    println!(
+        "read 3 col. {}",
+        ms(median(
+            || {
+                std::hint::black_box(Table::from_parquet_columns(&bytes, &stats_columns).unwrap());
             },
             runs
         ))

@@ -87,9 +87,7 @@ impl TableError {
         match e {
             P::NYI(m) => TableError::Unsupported(m),
             P::EOF(m) => TableError::Truncated(m),
-            P::NeedMoreData(_) | P::NeedMoreDataRange(_) => {
-                TableError::Truncated(e.to_string())
-            }
+            P::NeedMoreData(_) | P::NeedMoreDataRange(_) => TableError::Truncated(e.to_string()),
             other => TableError::Corrupt(other.to_string()),
         }
     }

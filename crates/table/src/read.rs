@@ -18,6 +18,7 @@
 //! bounded by the counts the file declares.
 
 use bytes::Bytes;
+use parquet::basic::Compression;
 use parquet::column::reader::{ColumnReader, ColumnReaderImpl};
 use parquet::data_type::{ByteArray, DataType as ParquetType};
 use parquet::errors::ParquetError;
@@ -67,8 +68,9 @@ impl Table {
 /// [`TableError::Corrupt`].
 ///
 /// `parquet` checks most of what it decodes, but still asserts on some
-/// inconsistent footers (negative offsets, for one); `check_chunks` catches
-/// the ones we know of first, and this is the net for the rest, so a
+/// inconsistent footers and pages (negative offsets, dictionary-encoded
+/// pages without a dictionary); `check_chunk` catches the first kind
+/// before `parquet` sees it, and this is the net for the rest, so a
 /// damaged file is an error for the caller and never a crash.
 fn guarded<T>(read: impl FnOnce() -> Result<T, TableError>) -> Result<T, TableError> {
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(read)).unwrap_or_else(|panic| {
@@ -172,7 +174,15 @@ fn read(bytes: &[u8], names: Option<&[&str]>) -> Result<Table, TableError> {
         let n = group.metadata().num_rows();
         let group_rows =
             usize::try_from(n).map_err(|_| corrupt(format!("row group {g} has {n} rows")))?;
+        if group.metadata().num_columns() != descr.num_columns() {
+            return Err(corrupt(format!(
+                "row group {g} has {} column chunks, the schema {} columns",
+                group.metadata().num_columns(),
+                descr.num_columns()
+            )));
+        }
         for (field, leaf, data) in &mut fields {
+            check_chunk(group.metadata().column(*leaf), bytes.len(), &field.name)?;
             let column = group
                 .get_column_reader(*leaf)
                 .map_err(TableError::from_parquet)?;
@@ -217,6 +227,41 @@ fn empty(data_type: DataType) -> ColumnData {
         DataType::Float64 => ColumnData::Float64(Vec::new()),
         DataType::Bool => ColumnData::Bool(Vec::new()),
         DataType::ListFloat64 => ColumnData::ListFloat64(Vec::new()),
+    }
+}
+
+/// Checks that a column chunk lies inside the file, which `parquet`
+/// asserts instead of checking, and that its codec is one built in.
+fn check_chunk(
+    chunk: &parquet::file::metadata::ColumnChunkMetaData,
+    file_len: usize,
+    name: &str,
+) -> Result<(), TableError> {
+    let start = chunk
+        .dictionary_page_offset()
+        .unwrap_or(chunk.data_page_offset());
+    let len = chunk.compressed_size();
+    let inside = u64::try_from(start)
+        .ok()
+        .zip(u64::try_from(len).ok())
+        .and_then(|(s, l)| s.checked_add(l))
+        .is_some_and(|end| end <= file_len as u64);
+    if !inside {
+        return Err(corrupt(format!(
+            "column {name:?}: chunk at {start} of {len} bytes lies outside the file"
+        )));
+    }
+    match chunk.compression() {
+        Compression::UNCOMPRESSED | Compression::SNAPPY | Compression::GZIP(_) => Ok(()),
+        Compression::ZSTD(_) => Ok(()),
+        other => {
+            // `BROTLI(BrotliLevel(1))` → `BROTLI`: the level is the writer's.
+            let codec = other.to_string();
+            let codec = codec.split('(').next().unwrap_or_default();
+            Err(TableError::Unsupported(format!(
+                "column {name:?}: {codec} compression (mapit reads snappy, zstd, gzip or none)"
+            )))
+        }
     }
 }
 
@@ -292,7 +337,9 @@ fn decode(
             scalars(field, read_leaf(r, rows).map_err(pq)?, out, utf8)?
         }
         (Stored::I32, ColumnReader::Int32ColumnReader(r), ColumnData::Int64(out)) => {
-            scalars(field, read_leaf(r, rows).map_err(pq)?, out, |x| Ok(i64::from(x)))?
+            scalars(field, read_leaf(r, rows).map_err(pq)?, out, |x| {
+                Ok(i64::from(x))
+            })?
         }
         (Stored::U32, ColumnReader::Int32ColumnReader(r), ColumnData::Int64(out)) => {
             // Unsigned values are stored in the INT32's bits.
@@ -307,7 +354,9 @@ fn decode(
             scalars(field, read_leaf(r, rows).map_err(pq)?, out, Ok)?
         }
         (Stored::Float, ColumnReader::FloatColumnReader(r), ColumnData::Float64(out)) => {
-            scalars(field, read_leaf(r, rows).map_err(pq)?, out, |x| Ok(f64::from(x)))?
+            scalars(field, read_leaf(r, rows).map_err(pq)?, out, |x| {
+                Ok(f64::from(x))
+            })?
         }
         (Stored::Bool, ColumnReader::BoolColumnReader(r), ColumnData::Bool(out)) => {
             scalars(field, read_leaf(r, rows).map_err(pq)?, out, Ok)?

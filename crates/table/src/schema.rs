@@ -231,7 +231,10 @@ fn scalar(name: &str, t: &Type) -> Result<(DataType, Stored), TableError> {
                 None | Some(LogicalType::String | LogicalType::Enum | LogicalType::Json)
             ) && matches!(
                 converted,
-                ConvertedType::NONE | ConvertedType::UTF8 | ConvertedType::ENUM | ConvertedType::JSON
+                ConvertedType::NONE
+                    | ConvertedType::UTF8
+                    | ConvertedType::ENUM
+                    | ConvertedType::JSON
             );
             if !text {
                 return Err(bad());

@@ -14,7 +14,6 @@
 //! all distinct, and a dictionary of them only adds the indices.
 //! Readers see no difference either way.
 
-use std::collections::HashSet;
 use std::sync::Arc;
 
 use bytes::Bytes;
@@ -75,8 +74,10 @@ fn properties(table: &Table) -> WriterProperties {
 }
 
 fn write(table: &Table, group_rows: usize) -> Result<Vec<u8>, ParquetError> {
+    // Room for the uncompressed values up front: growing a buffer of
+    // megabytes step by step costs more than the encoding.
     let mut file = SerializedFileWriter::new(
-        Vec::new(),
+        Vec::with_capacity(plain_size(table) + 4096),
         schema::write_schema(table),
         Arc::new(properties(table)),
     )?;
@@ -99,6 +100,18 @@ fn write(table: &Table, group_rows: usize) -> Result<Vec<u8>, ParquetError> {
         }
     }
     file.into_inner()
+}
+
+/// About the size of the table's values encoded PLAIN.
+fn plain_size(table: &Table) -> usize {
+    let column = |c: &Column| match c.data() {
+        ColumnData::Utf8(v) => v.iter().flatten().map(|s| 4 + s.len()).sum(),
+        ColumnData::Int64(v) => 8 * v.len(),
+        ColumnData::Float64(v) => 8 * v.len(),
+        ColumnData::Bool(v) => v.len() / 8,
+        ColumnData::ListFloat64(v) => v.iter().flatten().map(|l| 8 * l.len()).sum(),
+    };
+    table.columns().iter().map(column).sum()
 }
 
 /// Definition levels of a top-level optional column, and its present
@@ -197,24 +210,33 @@ fn write_column(
 /// values: the dictionary holds every distinct value once, then each value
 /// costs an index of `log2(distinct)` bits instead of its own bytes.
 /// Compression comes after either and does not change the comparison much.
+///
+/// Judged on the first [`DICTIONARY_SAMPLE`] values, which bounds the cost
+/// of hashing long unique strings (URLs); a prefix can only see fewer
+/// repeats than the whole column, so a column it calls repetitive is.
 fn dictionary_pays(data: &ColumnData) -> bool {
     // (values, distinct values, PLAIN bytes of all, PLAIN bytes of distinct)
     let (n, distinct, plain, dict) = match data {
         ColumnData::Utf8(v) => {
-            let mut seen = HashSet::new();
-            let (mut n, mut plain, mut dict) = (0, 0, 0);
-            for s in v.iter().flatten() {
-                n += 1;
-                plain += 4 + s.len();
-                if seen.insert(s.as_str()) {
-                    dict += 4 + s.len();
-                }
-            }
-            (n, seen.len(), plain, dict)
+            let mut sample: Vec<&str> = v
+                .iter()
+                .flatten()
+                .take(DICTIONARY_SAMPLE)
+                .map(String::as_str)
+                .collect();
+            let n = sample.len();
+            let plain = sample.iter().map(|s| 4 + s.len()).sum();
+            // Sorting a few thousand values is cheaper than hashing them.
+            sample.sort_unstable();
+            sample.dedup();
+            let dict = sample.iter().map(|s| 4 + s.len()).sum();
+            (n, sample.len(), plain, dict)
         }
         ColumnData::Int64(v) => fixed(v.iter().flatten().map(|&x| x as u64)),
         ColumnData::Float64(v) => fixed(v.iter().flatten().map(|x| x.to_bits())),
-        ColumnData::ListFloat64(v) => fixed(v.iter().flatten().flatten().flatten().map(|x| x.to_bits())),
+        ColumnData::ListFloat64(v) => {
+            fixed(v.iter().flatten().flatten().flatten().map(|x| x.to_bits()))
+        }
         // Bit-packed already: one bit a value.
         ColumnData::Bool(_) => return false,
     };
@@ -222,13 +244,14 @@ fn dictionary_pays(data: &ColumnData) -> bool {
     n > 0 && dict + (n * index_bits as usize).div_ceil(8) < plain
 }
 
+/// How many values [`dictionary_pays`] looks at.
+const DICTIONARY_SAMPLE: usize = 1024;
+
 /// [`dictionary_pays`]' counts for 8-byte values.
 fn fixed(values: impl Iterator<Item = u64>) -> (usize, usize, usize, usize) {
-    let mut seen = HashSet::new();
-    let mut n = 0;
-    for v in values {
-        n += 1;
-        seen.insert(v);
-    }
-    (n, seen.len(), 8 * n, 8 * seen.len())
+    let mut sample: Vec<u64> = values.take(DICTIONARY_SAMPLE).collect();
+    let n = sample.len();
+    sample.sort_unstable();
+    sample.dedup();
+    (n, sample.len(), 8 * n, 8 * sample.len())
 }

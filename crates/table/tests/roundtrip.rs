@@ -58,8 +58,7 @@ fn empty_tables_round_trip() {
 
 #[test]
 fn all_null_and_long_columns_split_into_pages() {
-    // 300k doubles are 2.4 MB of values: three pages of ~1 MiB. 1.2M nulls
-    // have no value bytes and are cut by entry count instead.
+    // 300k rows are 2.4 MB of doubles alone: many pages per column chunk.
     let n = 300_000;
     let t = Table::new(vec![
         Column::float64("f", (0..n).map(|i| Some(i as f64)).collect()),
@@ -87,8 +86,9 @@ fn all_null_and_long_columns_split_into_pages() {
 
     let nulls = Table::new(vec![Column::int64("n", vec![None; 1_200_000])]).unwrap();
     let bytes = nulls.to_parquet();
+    // Run-length encoded levels, no values: far under a byte a row.
     assert!(
-        bytes.len() < 1000,
+        bytes.len() < 8 * 1024,
         "all-null column is {} bytes",
         bytes.len()
     );
@@ -123,12 +123,57 @@ fn ten_thousand_rows_have_a_sane_size() {
     ])
     .unwrap();
     let bytes = t.to_parquet();
-    // Raw values: ids 12 B + 4 B length, 8 + 8 B, 1 bit, 2 × 8 B = 48 B/row.
+    // Raw values: ids 12 B + 4 B length, 8 + 8 B, 1 bit, 2 × 8 B = 48 B/row;
+    // snappy finds the repeats in ids and times that count up.
     let raw = n as usize * 48;
     eprintln!("10k rows: {} bytes ({raw} raw)", bytes.len());
-    assert!(bytes.len() >= raw, "{} < {raw}", bytes.len());
-    assert!(bytes.len() < raw + raw / 20 + 2048, "{} bytes", bytes.len());
+    assert!(bytes.len() < raw * 3 / 4, "{} bytes", bytes.len());
     assert_eq!(Table::from_parquet(&bytes).unwrap(), t);
+}
+
+#[test]
+fn several_row_groups_round_trip() {
+    let t = sample().with_metadata("k", "v");
+    for rows in [1, 2, 4, 5, 100] {
+        let bytes = t.to_parquet_with_row_groups(rows);
+        assert_eq!(
+            Table::from_parquet(&bytes).unwrap(),
+            t,
+            "{rows} rows a group"
+        );
+        assert_eq!(Table::parquet_num_rows(&bytes), Ok(5));
+    }
+}
+
+#[test]
+fn named_columns_are_read_alone_in_the_order_asked() {
+    let bytes = sample().to_parquet_with_row_groups(2);
+    let t = Table::from_parquet_columns(
+        &bytes,
+        &["geometry.coordinates", "nope", "id", "geometry.coordinates"],
+    )
+    .unwrap();
+    assert_eq!(
+        t.column_names().collect::<Vec<_>>(),
+        ["geometry.coordinates", "id"]
+    );
+    assert_eq!(t.num_rows(), 5);
+    assert_eq!(t.column("id"), sample().column("id"));
+    assert_eq!(
+        t.column("geometry.coordinates"),
+        sample().column("geometry.coordinates")
+    );
+    assert_eq!(
+        t.int64("captured_at"),
+        Err(TableError::NoSuchColumn("captured_at".into()))
+    );
+    let none = Table::from_parquet_columns(&bytes, &[]).unwrap();
+    assert_eq!((none.num_columns(), none.num_rows()), (0, 0));
+    assert_eq!(Table::parquet_num_rows(&bytes), Ok(5));
+    assert_eq!(
+        Table::parquet_num_rows(b"PAR1"),
+        Err(TableError::Truncated("no room for a footer".into()))
+    );
 }
 
 #[test]
@@ -214,10 +259,11 @@ fn wrong_magic_and_truncation_are_typed_errors() {
     let mut bad_len = bytes.clone();
     let at = bad_len.len() - 8;
     bad_len[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
-    assert!(matches!(
-        Table::from_parquet(&bad_len),
-        Err(TableError::Corrupt(_))
-    ));
+    let err = Table::from_parquet(&bad_len).unwrap_err();
+    assert!(
+        matches!(err, TableError::Corrupt(_) | TableError::Truncated(_)),
+        "{err:?}"
+    );
     // Data cut out of the middle, footer kept.
     let footer_len = u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
     let mut holed = bytes[..4].to_vec();

@@ -163,7 +163,6 @@ fn read_config(doc: &Node, path: &Path) -> Result<Config, YamlError> {
     Ok(config)
 }
 
-
 /// MIA resolves `filter_pipeline_cfg` against the working directory of a
 /// checkout. Try that, then the config's folder and the checkout root above
 /// `mia/conf/`; a MIA pipeline that is not on disk falls back to the
@@ -192,7 +191,11 @@ fn resolve_mia_pipeline(s: &str, config_path: &Path) -> PipelineSource {
 pub fn pipeline_from_yaml(text: &str) -> Result<Pipeline, YamlError> {
     let doc = yaml::parse(text)?;
     let root = doc.get("filter_pipeline").ok_or_else(|| {
-        YamlError::at(doc.pos, "filter_pipeline", "no top-level `filter_pipeline` mapping")
+        YamlError::at(
+            doc.pos,
+            "filter_pipeline",
+            "no top-level `filter_pipeline` mapping",
+        )
     })?;
     let mut pipeline = Pipeline {
         name: String::new(),
@@ -238,7 +241,10 @@ fn filter(item: &Node, key: &str) -> Result<Filter, YamlError> {
         Value::Null => &[],
         _ => return Err(wrong(&call.value, &fkey, "a mapping of arguments")),
     };
-    let typed: Vec<(String, Arg)> = args.iter().map(|e| (e.key.clone(), arg(&e.value))).collect();
+    let typed: Vec<(String, Arg)> = args
+        .iter()
+        .map(|e| (e.key.clone(), arg(&e.value)))
+        .collect();
     Filter::from_call(&call.key, &typed).map_err(|e| {
         let at = e
             .key
@@ -266,45 +272,8 @@ fn arg(n: &Node) -> Arg {
 mod tests {
     use super::*;
 
-    /// A config in MIA's `mia/conf/*.yaml` layout (written here, with
-    /// every bound type, comments, the stage flags and BEV options).
-    pub(crate) const MIA_STYLE: &str = r#"
-# where the dataset goes
-dataset_dir: "datasets/new_locations"
-
-fpv_options:
-  filter_pipeline_cfg: "mia/fpv/filter_pipelines/mia.yaml"
-  metadata_download_chunk_size: 50000
-  stages:
-    get_image_points_from_tiles: True
-    get_metadata: True
-    run_filter: True
-    download_images: False
-    to_process_sequence: True
-
-bev_options:
-  osm_fp:
-  one_big_osm: False
-  padding: 50
-  map_machine_scheme: "mia/bev/styles/mia.yml"
-  map_length: 224
-  meters_per_pixel: 0.5
-
-cities:
-  - name: "Mount Oliver"
-    state: "Pennsylvania" # (Optional)
-    country: "United States"
-    bound_type: "auto_shape"
-  - name: "Greensburg"
-    state: "Pennsylvania"
-    bound_type: "custom_size"
-    custom_size: 5
-  - name: "Frick Park"
-    bound_type: "custom_bbox"
-    custom_bbox: "-79.9102,40.4277,-79.9011,40.4343"
-  - name: "Pittsburgh"
-    bound_type: "auto_bbox"
-"#;
+    /// MIA's `mia/conf/example.yaml` layout (block style).
+    const MIA_STYLE: &str = include_str!("../../tests/mia_conf/example.yaml");
 
     #[test]
     fn mia_yaml_configs_are_read_as_they_are() {
@@ -333,30 +302,8 @@ cities:
         assert!(e.contains("line 2, column 5: cities[0].bound_type"), "{e}");
     }
 
-    /// [`MIA_STYLE`]'s meaning written the way a user editing it might:
-    /// flow mappings (as MIA's own style file is full of), an anchor merged
-    /// into several cities, YAML 1.1 booleans in other spellings, a block
-    /// scalar and a folded one.
-    pub(crate) const MIA_STYLE_FLOW: &str = r#"
-dataset_dir: >-
-  datasets/new_locations
-fpv_options: {filter_pipeline_cfg: mia/fpv/filter_pipelines/mia.yaml,
-  metadata_download_chunk_size: 50000,
-  stages: {get_image_points_from_tiles: yes, get_metadata: on, run_filter: true,
-    download_images: off, to_process_sequence: Yes}}
-bev_options: {osm_fp: ~, one_big_osm: no, padding: 50, map_length: 224, meters_per_pixel: 0.5}
-pa: &pa {state: Pennsylvania}
-cities:
-  - {<<: *pa, name: Mount Oliver, country: United States, bound_type: auto_shape}
-  - <<: *pa
-    name: Greensburg
-    bound_type: custom_size
-    custom_size: 5
-  - {name: "Frick Park", bound_type: 'custom_bbox', custom_bbox: "-79.9102,40.4277,-79.9011,40.4343"}
-  - name: |-
-      Pittsburgh
-    bound_type: auto_bbox
-"#;
+    /// The same meaning in flow style with an anchor (the file says how).
+    const MIA_STYLE_FLOW: &str = include_str!("../../tests/mia_conf/example_flow.yaml");
 
     #[test]
     fn flow_mappings_and_anchors_give_the_block_forms_config() {
@@ -404,6 +351,9 @@ cities:
         );
         let text = "filter_pipeline:\n  filters:\n    - date_filter:\n";
         let e = pipeline_from_yaml(text).unwrap_err().to_string();
-        assert!(e.starts_with("line 3, column 7: filter_pipeline.filters[0].date_filter: needs"), "{e}");
+        assert!(
+            e.starts_with("line 3, column 7: filter_pipeline.filters[0].date_filter: needs"),
+            "{e}"
+        );
     }
 }

@@ -30,7 +30,7 @@ use crate::http::Service;
 use crate::stage::Stage;
 
 /// MIA's shipped filter pipeline (`mia/fpv/filter_pipelines/mia.yaml`),
-/// written out from the spec (§2.3).
+/// written out in mapit's own file with MIA's filters and values.
 pub const MIA_PIPELINE_YAML: &str = include_str!("../../pipelines/mia.yaml");
 /// MIA's rural pipeline: the same without the camera-model filter.
 pub const MIA_RURAL_PIPELINE_YAML: &str = include_str!("../../pipelines/mia_rural.yaml");
@@ -97,7 +97,7 @@ pub enum Bound {
     /// A square of `side_km` around Nominatim's bbox centre.
     ///
     /// **Deviation:** MIA's `custom_size: 5` makes a 10 km box (it is used
-    /// as a half side) while its own comment says 5 km × 5 km (§6.1); here it
+    /// as a half side) while its own comment says 5 km × 5 km; here it
     /// is the side, as documented.
     CustomSize {
         /// Side of the square, km.
@@ -241,7 +241,7 @@ pub struct PointsOptions {
     /// (MIA's pipeline keeps only perspective and fisheye cameras anyway).
     pub drop_panoramas: bool,
     /// Apply the pipeline's filters that read only tile properties
-    /// (`captured_at`, `is_pano`) to the points (§6.21).
+    /// (`captured_at`, `is_pano`) to the points, before any metadata request.
     pub push_down_filters: bool,
 }
 
@@ -287,7 +287,7 @@ impl Default for MetadataOptions {
 pub struct KeyframeConfig {
     /// Path length between keyframes, m.
     pub min_dist_m: f64,
-    /// Step metric: horizontal by default (§6.6), `3d` for MIA's.
+    /// Step metric: horizontal by default, `3d` for MIA's.
     pub metric: Metric,
 }
 
@@ -447,7 +447,6 @@ impl Config {
         }
     }
 
-
     /// Checks values that parse but cannot work.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let bad = |key: String, message: String| ConfigError::Value {
@@ -518,10 +517,15 @@ impl Config {
             ));
         }
         let f = self.split.fractions;
-        if f.iter().any(|v| v.is_nan() || *v < 0.0) || (f.iter().sum::<f64>() - 1.0).abs() > 1e-6 {
+        // Every share must be positive: MIA's trainer loads the first sample
+        // of each split, so an empty one makes the dataset unusable.
+        if f.iter().any(|v| v.is_nan() || *v <= 0.0) || (f.iter().sum::<f64>() - 1.0).abs() > 1e-6 {
             return Err(bad(
                 "split.fractions".into(),
-                format!("{f:?} must be three non-negative numbers summing to 1"),
+                format!(
+                    "{f:?} must be three positive numbers summing to 1 \
+                     (MIA's trainer needs a non-empty train, val and test split)"
+                ),
             ));
         }
         if !(self.split.block_m > 0.0 && self.split.buffer_m >= 0.0) {

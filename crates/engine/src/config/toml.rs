@@ -8,7 +8,9 @@ use mapit_mapillary::keyframes::Metric;
 use mapit_mapillary::tiles::Bbox;
 use serde::Deserialize;
 
-use super::{builtin_pipeline, Bound, Config, ConfigError, OverpassMode, PipelineSource, PlaceSpec};
+use super::{
+    builtin_pipeline, Bound, Config, ConfigError, OverpassMode, PipelineSource, PlaceSpec,
+};
 use crate::http::Service;
 
 impl Config {
@@ -347,5 +349,16 @@ overpass_mode = "map"
         .to_string();
         assert!(e.contains("same folder"), "{e}");
         assert!(Config::from_toml("", Path::new("c.toml")).is_err());
+    }
+
+    #[test]
+    fn a_split_share_of_zero_is_refused_up_front() {
+        let text = "[[places]]\nname = \"a\"\n[split]\nfractions = [0.9, 0.1, 0.0]\n";
+        let e = Config::from_toml(text, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("split.fractions") && e.contains("positive"), "{e}");
+        let ok = "[[places]]\nname = \"a\"\n[split]\nfractions = [0.8, 0.1, 0.1]\n";
+        assert!(Config::from_toml(ok, Path::new("c.toml")).is_ok());
     }
 }

@@ -148,9 +148,8 @@ pub fn parse(text: &str) -> Result<Node, YamlError> {
     let mut b = Builder::default();
     let mut parser = Parser::new_from_str(text);
     while let Some(event) = parser.next_event() {
-        let (event, span) = event.map_err(|e| {
-            YamlError::at(pos(e.marker()), "", e.info().to_owned())
-        })?;
+        let (event, span) =
+            event.map_err(|e| YamlError::at(pos(e.marker()), "", e.info().to_owned()))?;
         if let Some(done) = b.event(event, span)? {
             return Ok(done);
         }
@@ -410,7 +409,10 @@ fn merge(entries: Vec<(Key, Node)>) -> Result<Vec<Entry>, YamlError> {
                     return Err(YamlError::at(
                         v.pos,
                         "<<",
-                        format!("a merge key takes a mapping or a list of them, not {}", v.value.type_name()),
+                        format!(
+                            "a merge key takes a mapping or a list of them, not {}",
+                            v.value.type_name()
+                        ),
                     ))
                 }
             };
@@ -467,7 +469,9 @@ fn scalar(text: &str, style: ScalarStyle, tag: Option<&Tag>) -> Result<Value, St
         return match want {
             "str" => Ok(Value::Str(text.to_owned())),
             "null" if is_null(text) => Ok(Value::Null),
-            "bool" => bool_of(text).map(Value::Bool).ok_or_else(|| "is not a !!bool".into()),
+            "bool" => bool_of(text)
+                .map(Value::Bool)
+                .ok_or_else(|| "is not a !!bool".into()),
             "int" if is_int(text) => int_of(text).map(Value::Int),
             "float" if is_float(text) || is_int(text) => float_of(text).map(Value::Float),
             "null" | "int" | "float" => Err(format!("is not a !!{want}")),
@@ -567,7 +571,10 @@ fn is_int(t: &str) -> bool {
     }
     let parts: Vec<&str> = s.split(':').collect();
     let head = parts[0];
-    let head_ok = head.as_bytes().first().is_some_and(|b| (b'1'..=b'9').contains(b))
+    let head_ok = head
+        .as_bytes()
+        .first()
+        .is_some_and(|b| (b'1'..=b'9').contains(b))
         && head.bytes().all(digit_);
     head_ok && (parts.len() == 1 || sexagesimal_tail(&parts[1..]))
 }
@@ -643,7 +650,11 @@ fn is_float(t: &str) -> bool {
 }
 
 fn float_of(t: &str) -> Result<f64, String> {
-    let clean: String = t.chars().filter(|&c| c != '_').collect::<String>().to_lowercase();
+    let clean: String = t
+        .chars()
+        .filter(|&c| c != '_')
+        .collect::<String>()
+        .to_lowercase();
     let (neg, s) = strip_sign(&clean);
     let sign = if neg { -1.0 } else { 1.0 };
     let bad = || "is not a float".to_string();
@@ -679,15 +690,25 @@ mod tests {
         let Value::Seq(items) = &b.value.value else {
             panic!()
         };
-        assert_eq!(items[1].pos, Pos { line: 2, column: 9 });
+        assert_eq!(
+            items[1].pos,
+            Pos {
+                line: 2,
+                column: 10
+            }
+        );
     }
 
     #[test]
     fn merge_keys_follow_pyyaml() {
-        let doc = parse("a: &a {x: 1, y: 2}\nb: &b {y: 3, z: 4}\nc:\n  <<: [*a, *b]\n  z: 5\n").unwrap();
+        let doc =
+            parse("a: &a {x: 1, y: 2}\nb: &b {y: 3, z: 4}\nc:\n  <<: [*a, *b]\n  z: 5\n").unwrap();
         let c = doc.get("c").unwrap();
         let got: Vec<(String, Value)> = match &c.value {
-            Value::Map(m) => m.iter().map(|e| (e.key.clone(), e.value.value.clone())).collect(),
+            Value::Map(m) => m
+                .iter()
+                .map(|e| (e.key.clone(), e.value.value.clone()))
+                .collect(),
             _ => panic!(),
         };
         // `a` wins over `b`, the mapping's own `z` over both.

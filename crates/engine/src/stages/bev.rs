@@ -105,16 +105,10 @@ fn load_osm(ctx: &Ctx<'_>, dir: &PlaceDir, tile: Tile) -> Result<mapit_osm::OsmD
 }
 
 fn load_style(spec: &str) -> Result<Style, EngineError> {
-    let bad = |m: String| EngineError::Place {
+    Style::load(spec, |p| std::fs::read_to_string(p)).map_err(|e| EngineError::Place {
         place: String::new(),
-        message: format!("style {spec:?}: {m}"),
-    };
-    if spec.ends_with(".toml") || std::path::Path::new(spec).is_file() {
-        let text = std::fs::read_to_string(spec).map_err(|e| bad(e.to_string()))?;
-        Style::from_toml(&text).map_err(|e| bad(e.to_string()))
-    } else {
-        Style::builtin(spec).map_err(|e| bad(e.to_string()))
-    }
+        message: e.to_string(),
+    })
 }
 
 fn render_one(

@@ -59,7 +59,10 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<Str
         "stages": stages,
     });
     ctx.write(&dir.path("filter_report.txt"), text.as_bytes())?;
-    ctx.write(&dir.path(mapit_dataset::layout::curate::FILTER_REPORT_FILE), &to_json(&json_report))?;
+    ctx.write(
+        &dir.path(mapit_dataset::layout::curate::FILTER_REPORT_FILE),
+        &to_json(&json_report),
+    )?;
     ctx.write(&dir.cache("filtered.json"), &to_json(&filtered))?;
     let table = tables::image_metadata(&filtered, true).map_err(|e| EngineError::Data {
         path: dir.table(TableFile::ImageMetadataFiltered),

@@ -121,7 +121,10 @@ pub(crate) fn run(
         },
         sequences,
     };
-    ctx.write(&dir.path(mapit_dataset::layout::curate::KEYFRAMES_FILE), &to_json(&k))?;
+    ctx.write(
+        &dir.path(mapit_dataset::layout::curate::KEYFRAMES_FILE),
+        &to_json(&k),
+    )?;
     let n: usize = k.sequences.values().map(Vec::len).sum();
     Ok(format!(
         "keyframes: {n} of {} images in {} sequences ({} m, {}), {} lost downloads skipped, {outside} outside the frame",

@@ -23,6 +23,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use mapit_core::time::year_start_ms;
 use mapit_dataset::TableFile;
 use mapit_mapillary::filters::FilterFn;
 use mapit_mapillary::graph::{
@@ -30,7 +31,6 @@ use mapit_mapillary::graph::{
     MIA_IMAGE_FIELDS,
 };
 use mapit_mapillary::tiles::Bbox;
-use mapit_core::time::year_start_ms;
 
 use super::places::Boundary;
 use super::points::KeptPoint;

@@ -122,7 +122,9 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<Str
                     mapit.insert(k.into(), v.clone());
                 }
             }
-            let nb = place.wsen().and_then(|[w, s, e, n]| Bbox::new(w, s, e, n).ok());
+            let nb = place
+                .wsen()
+                .and_then(|[w, s, e, n]| Bbox::new(w, s, e, n).ok());
             let nb = nb.ok_or_else(|| EngineError::Place {
                 place: spec.name.clone(),
                 message: "Nominatim's answer has no usable boundingbox".into(),
@@ -159,11 +161,9 @@ pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<Str
                         json!("side of the square, km"),
                     );
                     let (cx, cy) = ((nb.west + nb.east) / 2.0, (nb.south + nb.north) / 2.0);
-                    Bbox::around(cy, cx, side_km * 500.0).map_err(|e| {
-                        EngineError::Place {
-                            place: spec.name.clone(),
-                            message: format!("custom_size box: {e}"),
-                        }
+                    Bbox::around(cy, cx, side_km * 500.0).map_err(|e| EngineError::Place {
+                        place: spec.name.clone(),
+                        message: format!("custom_size box: {e}"),
                     })?
                 }
                 _ => nb,
@@ -266,7 +266,10 @@ fn nominatim(ctx: &Ctx<'_>, spec: &PlaceSpec, shape: bool) -> Result<Place, Engi
             place: spec.name.clone(),
             message: format!("Nominatim: {e}"),
         })?;
-    match parse_places(&resp.body).ok().and_then(|p| p.into_iter().next()) {
+    match parse_places(&resp.body)
+        .ok()
+        .and_then(|p| p.into_iter().next())
+    {
         Some(p) => Ok(p),
         None => Err(EngineError::Place {
             place: spec.name.clone(),

@@ -85,9 +85,7 @@ pub fn groups<S: AsRef<str>>(labels: &[S], seed: u64) -> Vec<Unit> {
     }
     by.into_iter()
         .map(|(label, members)| Unit {
-            key: label
-                .bytes()
-                .fold(mix(seed), |h, b| mix(h ^ u64::from(b))),
+            key: label.bytes().fold(mix(seed), |h, b| mix(h ^ u64::from(b))),
             members,
         })
         .collect()
@@ -271,13 +269,19 @@ pub(crate) fn run(
         }
     }
     let unit_text = if by_sequence {
-        format!("{n_sequences} sequences (fewer than three {:.0} m blocks)", s.block_m)
+        format!(
+            "{} (fewer than three {:.0} m blocks)",
+            count(n_sequences, "sequence"),
+            s.block_m
+        )
     } else {
-        format!("{n_blocks} blocks of {:.0} m", s.block_m)
+        format!("{} of {:.0} m", count(n_blocks, "block"), s.block_m)
     };
     let have = format!(
-        "{} pairs in {n_sequences} sequences and {n_blocks} blocks of {:.0} m",
-        views.len(),
+        "{} in {} and {} of {:.0} m",
+        count(views.len(), "pair"),
+        count(n_sequences, "sequence"),
+        count(n_blocks, "block"),
         s.block_m
     );
     if units.len() < SPLITS.len() {
@@ -312,6 +316,15 @@ pub(crate) fn run(
         ids[2].len(),
         s.buffer_m
     ))
+}
+
+/// `n` and a noun, in the plural unless `n` is 1.
+fn count(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
 }
 
 /// Merges every place's `split.json` into `<out>/splits.json`.
@@ -416,7 +429,10 @@ mod tests {
         let a = assign_units(&pts, &groups(&labels, 7), [0.8, 0.1, 0.1], 79.2);
         let mut by_split: BTreeMap<usize, BTreeSet<&str>> = BTreeMap::new();
         for (s, l) in a.iter().zip(&labels) {
-            by_split.entry(s.expect("300 m apart: nothing buffered")).or_default().insert(l);
+            by_split
+                .entry(s.expect("300 m apart: nothing buffered"))
+                .or_default()
+                .insert(l);
         }
         assert_eq!(by_split.len(), 3, "{by_split:?}");
         let total: usize = by_split.values().map(BTreeSet::len).sum();

@@ -16,11 +16,12 @@ pub use sample::{sample_page, SampleNav};
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::{TileSource, ATTRIBUTION_IMAGERY, ATTRIBUTION_MAP};
-    use crate::dataset::{Metadata, View};
+    use crate::charts::overview_charts;
+    use crate::config::{SiteConfig, TileSource, ATTRIBUTION_IMAGERY, ATTRIBUTION_MAP};
+    use crate::dataset::{Metadata, Sample, View};
     use crate::escape::html;
     use crate::paginate::Pagination;
-    use crate::summary::PlaceSummary;
+    use crate::summary::{PlaceSummary, Summary};
     use crate::urls::{image_path, ImageKind, APP_URL_IN_SITE};
     use mapit_core::BevClass;
     use mapit_stats::classes::MapperWeights;

@@ -1,5 +1,5 @@
 //! Helpers shared by the integration tests: temp files and the python3 +
-//! pyarrow + pandas oracle.
+//! pyarrow + pandas (+ polars) oracle.
 //!
 //! The interop tests are the real check of this crate (its own reader could
 //! share a misreading of the format with its writer), so where pyarrow is
@@ -24,18 +24,29 @@ pub fn tmp_path(name: &str) -> PathBuf {
 /// and returns false when it is not; panics instead when `CI` is set.
 pub fn have_pyarrow() -> bool {
     static HAVE: OnceLock<bool> = OnceLock::new();
-    let have = *HAVE.get_or_init(|| {
+    can_import(&HAVE, "pyarrow, pandas", PIP)
+}
+
+/// Whether python3 can also import polars; the same notice or failure
+/// (`tests/run.sh` installs it).
+pub fn have_polars() -> bool {
+    static HAVE: OnceLock<bool> = OnceLock::new();
+    can_import(&HAVE, "polars", "python3 -m pip install polars")
+}
+
+fn can_import(cache: &OnceLock<bool>, modules: &str, pip: &str) -> bool {
+    let have = *cache.get_or_init(|| {
         Command::new("python3")
-            .args(["-c", "import pyarrow, pandas"])
+            .args(["-c", &format!("import {modules}")])
             .output()
             .map(|o| o.status.success())
             .unwrap_or(false)
     });
     if !have {
         if std::env::var_os("CI").is_some() {
-            panic!("python3 with pyarrow and pandas is required under CI: {PIP}");
+            panic!("python3 with {modules} is required under CI: {pip}");
         }
-        eprintln!("NOTICE: skipping pyarrow interop test; install with `{PIP}`");
+        eprintln!("NOTICE: skipping a {modules} interop test; install with `{pip}`");
     }
     have
 }
@@ -104,3 +115,60 @@ pub fn sample() -> Table {
     ])
     .unwrap()
 }
+
+/// The `n`-row table `PY_BIG` builds in Python: every null pattern, lists of
+/// 0..=5 elements, non-ASCII strings.
+pub fn big(n: usize) -> Table {
+    Table::new(vec![
+        Column::utf8(
+            "s",
+            (0..n)
+                .map(|i| (i % 7 != 0).then(|| format!("r{i}é")))
+                .collect(),
+        ),
+        Column::int64(
+            "i",
+            (0..n)
+                .map(|i| (i % 13 != 0).then_some(i as i64 * 1000 - 7))
+                .collect(),
+        ),
+        Column::float64(
+            "f",
+            (0..n)
+                .map(|i| (i % 17 != 0).then_some(i as f64 / 3.0))
+                .collect(),
+        ),
+        Column::bool(
+            "b",
+            (0..n)
+                .map(|i| (i % 11 != 0).then_some(i % 2 == 0))
+                .collect(),
+        ),
+        Column::list_f64(
+            "l",
+            (0..n)
+                .map(|i| {
+                    (i % 5 != 0).then(|| {
+                        (0..i % 6)
+                            .map(|j| ((i + j) % 3 != 0).then_some(i as f64 * 0.25 + j as f64))
+                            .collect()
+                    })
+                })
+                .collect(),
+        ),
+    ])
+    .unwrap()
+}
+
+pub const PY_BIG: &str = r#"
+def big(n):
+    return pa.table({
+        "s": [None if i % 7 == 0 else f"r{i}é" for i in range(n)],
+        "i": [None if i % 13 == 0 else i * 1000 - 7 for i in range(n)],
+        "f": [None if i % 17 == 0 else i / 3 for i in range(n)],
+        "b": [None if i % 11 == 0 else i % 2 == 0 for i in range(n)],
+        "l": pa.array([None if i % 5 == 0 else
+                       [None if (i + j) % 3 == 0 else i * 0.25 + j for j in range(i % 6)]
+                       for i in range(n)], pa.list_(pa.float64())),
+    })
+"#;
