@@ -47,6 +47,7 @@ targets() { cargo +nightly fuzz list; }
 # libFuzzer's output into $LOG. One process, one job: the default, so no
 # -jobs (which would fork and log elsewhere).
 LOG=$(mktemp)
+trap 'rm -f "$LOG"' EXIT
 run_target() {
   local target=$1
   shift
@@ -79,7 +80,7 @@ case "${1:---smoke}" in
   --smoke)
     seconds=${2:-20}
     start=$(date +%s)
-    cargo +nightly fuzz build $BUILD_FLAGS
+    nice -n 10 cargo +nightly fuzz build $BUILD_FLAGS
     built=$(date +%s)
     echo "fuzz: built every target in $((built - start)) s"
     for target in $(targets); do
@@ -105,7 +106,7 @@ case "${1:---smoke}" in
     targets
     ;;
   *)
-    sed -n '2,19p' "$0" >&2
+    sed -n '2,18p' run.sh >&2
     exit 2
     ;;
 esac

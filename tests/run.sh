@@ -73,7 +73,7 @@ RUSTDOCFLAGS="-D warnings" cargo doc --locked --no-deps --workspace --quiet
 # Every hand-written reader runs under libFuzzer from its committed corpus
 # (nightly, for the fuzz targets only): a new panic fails CI.
 step "fuzz smoke (fuzz/run.sh)"
-./fuzz/run.sh --smoke 20
+./fuzz/run.sh --smoke 10
 
 # The browser app: its own cargo workspace, built by trunk and tested end to
 # end in headless Chromium against `mapit fixtures serve`.

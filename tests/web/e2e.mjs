@@ -289,7 +289,10 @@ async function pickAt(page, img) {
   await page.evaluate(({ lat, lon }) => { location.hash = `map=19/${lat}/${lon}`; }, img);
   await page.reload({ waitUntil: 'domcontentloaded' });
   await page.locator('#map canvas.maplibregl-canvas').waitFor();
-  await waitFor(page, () => document.querySelector('#map')?.dataset.mapReady === '1', null, 'map drawn');
+  // The app has booted (its state is published) and the map has drawn its
+  // first frame at the address' position: a click now lands where meant.
+  await waitFor(page, () => window.mapitState && document.querySelector('#map')?.dataset.mapReady === '1',
+    null, 'app booted and map drawn');
   const seq = await state(page, 'seq');
   await clickMapCentre(page);
   return seq;

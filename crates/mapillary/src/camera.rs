@@ -439,8 +439,8 @@ impl PinholeCamera {
 /// OpenSfM's `ComputeCameraMapping` from the distorted `model` to the
 /// undistorted perspective camera with the same focal, both `w`×`h`: for
 /// every pixel index `(u, v)`, `n = ((u − w/2)/N, (v − h/2)/N)` with
-/// `N = max(w, h)` (no +0.5, unlike [`normalized_from_pixel`]: the half-pixel
-/// quirk of §3.4 is kept), `b = normalize(n/f, 1)`, and the source is
+/// `N = max(w, h)` (no +0.5, unlike [`normalized_from_pixel`]: MIA's half-pixel
+/// quirk is kept), `b = normalize(n/f, 1)`, and the source is
 /// `N·model.project(b) + (w/2, h/2)`. Fisheye images become the rectilinear
 /// view with the same focal.
 pub fn undistortion_map(model: &CameraModel, w: u32, h: u32) -> Result<SampleMap, CameraError> {
@@ -506,7 +506,7 @@ mod tests {
 
     #[test]
     fn pose_vectors() {
-        // §7: R_c2w of computed_rotation [1.240568, −1.231937, 1.200077].
+        // MIA's own result: R_c2w of computed_rotation [1.240568, −1.231937, 1.200077].
         let r = rodrigues([-1.240568, 1.231937, -1.200077]);
         let want = [
             [-0.0014409110, -0.0349136712, 0.9993892932],
@@ -553,7 +553,7 @@ mod tests {
 
     #[test]
     fn intrinsics_and_sizes() {
-        // §7: focal 0.7708, 2048×1536 → 512×384, [394.6496, 394.6496, 256, 192].
+        // MIA's own result: focal 0.7708, 2048×1536 → 512×384, [394.6496, 394.6496, 256, 192].
         assert_eq!(scaled_size(2048, 1536, 512), (512, 384));
         assert_eq!(scaled_size(2048, 1152, 512), (512, 288));
         assert_eq!(scaled_size(2048, 1365, 512), (512, 341));
@@ -570,7 +570,7 @@ mod tests {
 
     #[test]
     fn undistortion_map_vectors() {
-        // §7 (numpy port of ComputeCameraMapping).
+        // MIA's own result (numpy port of ComputeCameraMapping).
         let m = CameraModel::Perspective {
             focal: 0.7708,
             k1: -0.0357,

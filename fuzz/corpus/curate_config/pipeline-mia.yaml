@@ -1,4 +1,4 @@
-# MIA's urban filter pipeline, as spec §2.3 lists it (mapit's own copy, so
+# MIA's urban filter pipeline, the filters and values MIA ships (mapit's own copy, so
 # `filter_pipeline = "mia"` works without a MIA checkout).
 filter_pipeline:
   name: "mia"

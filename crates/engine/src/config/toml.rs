@@ -357,7 +357,10 @@ overpass_mode = "map"
         let e = Config::from_toml(text, Path::new("c.toml"))
             .unwrap_err()
             .to_string();
-        assert!(e.contains("split.fractions") && e.contains("positive"), "{e}");
+        assert!(
+            e.contains("split.fractions") && e.contains("positive"),
+            "{e}"
+        );
         let ok = "[[places]]\nname = \"a\"\n[split]\nfractions = [0.8, 0.1, 0.1]\n";
         assert!(Config::from_toml(ok, Path::new("c.toml")).is_ok());
     }
