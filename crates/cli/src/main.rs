@@ -16,7 +16,9 @@ mod demo;
 mod eval;
 #[cfg(feature = "fixtures")]
 mod fixtures_cmd;
-mod fsio;
+// Atomic writes and file reads that name the file; their errors convert into
+// `anyhow` at each `?`.
+use mapit_fsio as fsio;
 mod image_io;
 mod poses;
 mod predict;

@@ -337,9 +337,11 @@ fn collect(dataset: &Path, splits: Option<&Splits>, read: &mut ReadSummary) -> R
         let name = found.name;
         let meta_path = place.table(TableFile::ImageMetadataFilteredProcessed);
         let meta = if meta_path.is_file() {
-            match fsio::read(&meta_path).and_then(|b| {
-                parse_metadata(&b).with_context(|| format!("{}", meta_path.display()))
-            }) {
+            match fsio::read(&meta_path)
+                .map_err(anyhow::Error::from)
+                .and_then(|b| {
+                    parse_metadata(&b).with_context(|| format!("{}", meta_path.display()))
+                }) {
                 Ok(m) => m,
                 Err(e) => {
                     eprintln!("warning: {e:#}; place {name} shown without camera metadata");

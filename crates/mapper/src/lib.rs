@@ -5,7 +5,7 @@
 //! # Data flow
 //!
 //! 1. [`Weights`] loads a PyTorch Lightning checkpoint (a torch ZIP archive
-//!    read by [`zip`] and [`pickle`]) or a [`safetensors`] file, and checks
+//!    read by [`mapit_core::zip`] and [`pickle`]) or a [`safetensors`] file, and checks
 //!    every tensor against the [`MapperConfig`] derived from the shapes
 //!    (ViT-B/14, ViT-S/14, or a reduced test model). [`convert`] turns a
 //!    checkpoint into safetensors.
@@ -53,8 +53,6 @@ pub mod weights;
 #[path = "gpu/mod.rs"]
 pub mod wgpu;
 /// The ZIP reader, shared with `.npz` reading; it lives in `mapit-core`.
-pub use mapit_core::zip;
-
 pub use config::{BevConfig, DecoderConfig, MapperConfig, VitConfig};
 pub use cpu::{CpuBackend, ForwardError, Prediction};
 pub use preprocess::{

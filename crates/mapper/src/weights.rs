@@ -15,7 +15,7 @@ use crate::dtype;
 use crate::pickle::{self, PickleError, StorageDtype, TensorRef};
 use crate::safetensors::{self, SafetensorsError, StoreAs};
 use crate::tensor::Tensor;
-use crate::zip::{ZipArchive, ZipError};
+use mapit_core::zip::{ZipArchive, ZipError};
 
 /// A tensor whose shape differs from what the architecture needs.
 #[derive(Debug, Clone, PartialEq, Eq)]
