@@ -427,17 +427,23 @@ def save_npy(out_dir, name, array):
     np.save(os.path.join(out_dir, name + ".npy"), np.ascontiguousarray(array))
 
 
-def generate(args):
-    from PIL import Image
-    from safetensors.torch import save_file
-
-    os.makedirs(args.out, exist_ok=True)
+def golden_model():
+    """The reduced model with the golden weights (seeded)."""
     gen = torch.Generator().manual_seed(20240607)
     model = Mapper(SMALL).eval()
     randomize(model, gen)
     # bf16-exact layer scale for the checkpoint's BFloat16Storage.
     g = model.image_encoder.backbone_model.blocks[0].ls1.gamma
     g.copy_(g.bfloat16().float())
+    return model
+
+
+def generate(args):
+    from PIL import Image
+    from safetensors.torch import save_file
+
+    os.makedirs(args.out, exist_ok=True)
+    model = golden_model()
     state = model.state_dict()
 
     # fp16 halves the file and is exact: randomize() rounded every value.
@@ -503,6 +509,142 @@ def generate(args):
     print(f"wrote {len(os.listdir(args.out))} files, {total / 1e6:.2f} MB, to {args.out}")
 
 
+# The three tensors of the confidence head an older MIA decoder had; MIA's
+# released checkpoint still holds them (shapes: a 3x3 conv latent->latent
+# without bias, then a 1x1 conv latent->1).
+LEGACY = ("decoder.confidence_head.0.weight", "decoder.confidence_head.3.weight",
+          "decoder.confidence_head.3.bias")
+
+
+def mia_hyper_parameters(c, **override):
+    """Lightning's `save_hyperparameters(cfg)` of a Hydra config: an OmegaConf
+    DictConfig with MIA's `model` and `data` settings (the values of
+    mapper.yaml and mia.yaml, widths of the reduced model), an interpolation
+    and settings mapit does not read."""
+    from omegaconf import OmegaConf
+    cfg = {
+        "model": {"name": "map_perception_net", "num_classes": c["classes"], "latent_dim": c["latent"],
+                  "z_max": 50, "x_max": 25, "z_min": None, "pixel_per_meter": 2,
+                  "num_scale_bins": c["bins"], "scale_range": [0, 9],
+                  "image_encoder": {"name": "feature_extractor_DPT",
+                                    "backbone": {"output_dim": "${model.latent_dim}", "frozen": True}}},
+        "data": {"name": "mapillary", "resize_image": 512, "pad_to_square": True, "rectify_pitch": True,
+                 "gravity_align": True, "pixel_per_meter": "${model.pixel_per_meter}",
+                 "target_focal_length": None, "reduce_fov": None},
+        "training": {"lr": 1e-4, "num_epochs": 15, "precision": "bf16-mixed"},
+    }
+    for path, value in override.items():
+        group, key = path.split("__")
+        cfg[group][key] = value
+    return OmegaConf.create(cfg)
+
+
+def legacy_state(model, misshapen=None):
+    """The golden weights as a fp32 state_dict with MIA's three legacy tensors
+    inserted after the decoder's (seeded, non-trivial values); `misshapen`
+    names a tensor stored with one row too few."""
+    state = model.state_dict()
+    latent = SMALL["latent"]
+    gen = torch.Generator().manual_seed(18)
+    legacy = OrderedDict([
+        ("model." + LEGACY[0], torch.randn(latent, latent, 3, 3, generator=gen)),
+        ("model." + LEGACY[1], torch.randn(1, latent, 1, 1, generator=gen)),
+        ("model." + LEGACY[2], torch.randn(1, generator=gen)),
+    ])
+    sd = OrderedDict()
+    for k, v in state.items():
+        sd["model." + k] = v[:-1].clone() if k == misshapen else v
+    last_decoder = [k for k in sd if k.startswith("model.decoder.")][-1]
+    items = list(sd.items())
+    at = [k for k, _ in items].index(last_decoder) + 1
+    sd = OrderedDict(items[:at] + list(legacy.items()) + items[at:])
+    sd._metadata = OrderedDict((("model." + k) if k else "model", v) for k, v in state._metadata.items())
+    return sd
+
+
+def legacy_budget(path, out):
+    """What a ranged reader that skips the legacy head transfers from `path`,
+    as Python's zipfile and pickle see the archive: the end of the file from
+    the central directory on, and the extent (local header to the next entry)
+    of data.pkl and of each storage the other state_dict tensors use."""
+    import pickle
+    import zipfile
+
+    class Keys(pickle.Unpickler):
+        """Unpickles a state_dict with each tensor replaced by its storage key."""
+        def persistent_load(self, pid):
+            return pid[2]
+
+        def find_class(self, module, name):
+            if module == "torch._utils" and name == "_rebuild_tensor_v2":
+                return lambda key, *rest: ("storage", key)
+            if module.startswith("torch"):
+                return lambda *a, **k: None
+            return super().find_class(module, name)
+
+    with zipfile.ZipFile(path) as z:
+        infos = sorted(z.infolist(), key=lambda i: i.header_offset)
+        ends = [i.header_offset for i in infos[1:]] + [z.start_dir]
+        span = {i.filename: end - i.header_offset for i, end in zip(infos, ends)}
+        pkl = next(n for n in span if n.endswith("/data.pkl"))
+        prefix = pkl[: -len("data.pkl")]
+        sd = Keys(z.open(pkl)).load()["state_dict"]
+    used = {v[1] for k, v in sd.items() if k[len("model."):] not in LEGACY}
+    legacy_keys = {sd["model." + k][1] for k in LEGACY}
+    assert not used & legacy_keys
+    size = os.path.getsize(path)
+    with open(out, "w") as f:
+        json.dump({"file_bytes": size,
+                   "ranged_bytes": size - z.start_dir + span[pkl] + sum(span[prefix + "data/" + k] for k in used),
+                   "legacy_entry_bytes": sum(span[prefix + "data/" + k] for k in legacy_keys)}, f, indent=1)
+
+
+def legacy(args):
+    """Writes the checkpoints of MIA's layout with the legacy confidence head
+    (the golden files `golden` writes are left alone)."""
+    import copy
+    os.makedirs(args.out, exist_ok=True)
+    model = golden_model()
+    # The same weights as weights_trained.ckpt, or the comparison is moot.
+    trained = torch.load(os.path.join(args.out, "weights_trained.ckpt"), map_location="cpu", weights_only=False)
+    for k, v in model.state_dict().items():
+        assert torch.equal(trained["state_dict"]["model." + k], v), k
+    sd = legacy_state(model)
+    # As training leaves it, the optimizer's state after the weights: here a
+    # fine-tune of the decoder only (one Adam step on a copy), which keeps
+    # the file small.
+    tuned = copy.deepcopy(model).train()
+    params = [p.requires_grad_(True) for p in tuned.decoder.parameters()]
+    opt = torch.optim.Adam(params, lr=1e-4)
+    with torch.enable_grad():
+        sum((p ** 2).sum() for p in params).backward()
+    opt.step()
+    ckpt = {"epoch": 14, "global_step": 42000, "pytorch-lightning_version": "2.2.0", "state_dict": sd,
+            "loops": {"fit_loop": {"epoch_progress": {"total": {"ready": 15}}}},
+            "callbacks": {"ModelCheckpoint{'monitor': 'loss/total/val'}": {"best_model_score": torch.tensor(0.5)}},
+            "optimizer_states": [opt.state_dict()],
+            "lr_schedulers": [{"last_epoch": 14, "base_lrs": [1e-4]}],
+            "hyper_parameters": mia_hyper_parameters(SMALL)}
+    torch.save(ckpt, os.path.join(args.out, "weights_legacy.ckpt"))
+    # The same with one required tensor a row short: still an error.
+    torch.save({"state_dict": legacy_state(model, misshapen="decoder.segmentation_head.4.bias"),
+                "hyper_parameters": mia_hyper_parameters(SMALL)},
+               os.path.join(args.out, "weights_legacy_misshapen.ckpt"))
+    # Hyper-parameters that disagree with the architecture (latent_dim) and
+    # with the preprocessing (resize_image, gravity_align); only the tensors
+    # that fix latent_dim and the scale bins.
+    state = model.state_dict()
+    kept = ("image_encoder.feat_projection.weight", "image_encoder.feat_projection.bias",
+            "scale_classifier.weight", "scale_classifier.bias")
+    tiny = {"state_dict": OrderedDict((("model." + k), state[k]) for k in kept),
+            "hyper_parameters": mia_hyper_parameters(SMALL, model__latent_dim=64, data__resize_image=384,
+                                                     data__gravity_align=False)}
+    torch.save(tiny, os.path.join(args.out, "hparams_mismatch.pt"))
+    legacy_budget(os.path.join(args.out, "weights_legacy.ckpt"), os.path.join(args.out, "weights_legacy.json"))
+    for name in ("weights_legacy.ckpt", "weights_legacy_misshapen.ckpt", "hparams_mismatch.pt"):
+        print(f"{name}: {os.path.getsize(os.path.join(args.out, name)) / 1e6:.2f} MB")
+
+
 def bench(args):
     torch.set_num_threads(args.threads)
     model = Mapper(VIT_B).eval()
@@ -533,11 +675,14 @@ def main():
     g.add_argument("--roll", type=float, default=3.0)
     g.add_argument("--pitch", type=float, default=-4.0)
     g.add_argument("--target", type=int, default=160)
+    lg = sub.add_parser("legacy", help="write checkpoints with MIA's legacy confidence head "
+                        "and hyper_parameters (needs omegaconf)")
+    lg.add_argument("--out", default=os.path.join(root, "crates", "mapper", "tests", "golden"))
     b = sub.add_parser("bench", help="time the full-size ViT-B model at 512x512")
     b.add_argument("--threads", type=int, default=torch.get_num_threads())
     b.add_argument("--runs", type=int, default=3)
     args = ap.parse_args()
-    generate(args) if args.cmd == "golden" else bench(args)
+    {"golden": generate, "legacy": legacy, "bench": bench}[args.cmd](args)
 
 
 if __name__ == "__main__":

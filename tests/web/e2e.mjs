@@ -3,7 +3,8 @@
 //
 //   node tests/web/e2e.mjs --dist dist --mapit target/debug/mapit \
 //     --fixtures tests/fixtures --weights crates/mapper/tests/golden/weights.safetensors \
-//     --checkpoint crates/mapper/tests/golden/weights_trained.ckpt [--out DIR] [--chromium /usr/bin/chromium]
+//     --checkpoint crates/mapper/tests/golden/weights_trained.ckpt \
+//     [--legacy crates/mapper/tests/golden/weights_legacy.ckpt] [--out DIR] [--chromium /usr/bin/chromium]
 //
 // The built app (`dist/`) is served by a small static server here; the
 // services it talks to — Mapillary's Graph API, tiles and image CDN,
@@ -12,7 +13,9 @@
 // stand in for Mapper's: as safetensors at a URL typed in (the shipped
 // default, MIA's release on Hugging Face, is unreachable here), and as a
 // trained checkpoint with Adam state at a Hugging Face-shaped path on the
-// stand-in, read by ranges.
+// stand-in, read by ranges; and the same weights in the layout of MIA's
+// released checkpoint (`--legacy`, by default beside `--checkpoint`: the
+// old confidence head's three tensors and OmegaConf hyper_parameters).
 //
 // What is checked (each a numbered step in the output):
 //  1. offline default: with every host but 127.0.0.1 unresolvable, the
@@ -67,6 +70,7 @@ function args(argv) {
   for (const k of ['dist', 'mapit', 'fixtures', 'weights', 'checkpoint']) {
     if (!o[k]) throw new Error(`missing --${k} (see the header of ${argv[1]})`);
   }
+  o.legacy ||= path.join(path.dirname(o.checkpoint), 'weights_legacy.ckpt');
   return o;
 }
 
@@ -87,11 +91,13 @@ function check(ok, what) {
 // MIA's release lives at a Hugging Face path; the stand-in serves the
 // golden trained checkpoint (weights + Adam state) at the same shape of path.
 const HF_FILE = 'mapitanywhere/mapper/resolve/main/weights/mapper-excl-ood/model.ckpt';
+const HF_LEGACY = 'mapitanywhere/mapper/resolve/main/weights/mapper-excl-ood/legacy.ckpt';
 
 function startStandIn() {
   const hf = path.join(tmp, 'hf');
   fs.mkdirSync(path.join(hf, 'mapitanywhere/mapper/weights/mapper-excl-ood'), { recursive: true });
   fs.copyFileSync(opts.checkpoint, path.join(hf, 'mapitanywhere/mapper/weights/mapper-excl-ood/model.ckpt'));
+  fs.copyFileSync(opts.legacy, path.join(hf, 'mapitanywhere/mapper/weights/mapper-excl-ood/legacy.ckpt'));
   return new Promise((resolve, reject) => {
     const p = spawn(opts.mapit, ['fixtures', 'serve', '--dir', opts.fixtures, '--port', '0', '--weights', hf],
       { stdio: ['ignore', 'pipe', 'inherit'] });
@@ -382,6 +388,9 @@ async function online(origin, shared, standin) {
   shared.config = {
     osm_tiles: '', mapillary_tiles: `${standin}/tiles`, mapillary_graph: `${standin}/graph`,
     overpass: `${standin}/overpass`, nominatim: `${standin}/nominatim`, weights: 'weights/mapper.safetensors',
+    // A busy Overpass is asked again after 1 s, twice (the shipped default
+    // waits 30, 60 and 120 s, as its operators ask).
+    overpass_retry_s: [1, 1],
   };
   shared.weights = true;
   const ctx = await launch([WEBGPU]);
@@ -456,6 +465,11 @@ async function online(origin, shared, standin) {
   await ctx.close();
 }
 
+// What the page reads beyond the checkpoint's directory, data.pkl and
+// storages: the first request learns the file's length with a one-byte
+// range at offset 0 (a CORS-safelisted range; docs/app.md).
+const PROBE_BYTES = 1;
+
 const maxDiff = (a, b) => {
   const x = new Float32Array(a.buffer.slice(a.byteOffset, a.byteOffset + a.length));
   const y = new Float32Array(b.buffer.slice(b.byteOffset, b.byteOffset + b.length));
@@ -487,12 +501,28 @@ async function rangedWeights(origin, shared, standin) {
     `the checkpoint is read by ranges: ${sent} B of a ${b.file_bytes} B file (state_dict ${b.state_dict_storage_bytes} B, needed ${needed} B)`);
   check(prob && shared.sampleProb && maxDiff(prob, shared.sampleProb) <= 1e-6,
     `…and predicts what the same weights as safetensors predict (max |Δp| ${prob && shared.sampleProb ? maxDiff(prob, shared.sampleProb) : '?'})`);
+  // MIA's released layout: the legacy head's storages are not fetched, the
+  // prediction is the same, and the note warns of nothing.
+  const plainProb = prob;
+  const lb = JSON.parse(fs.readFileSync(opts.legacy.replace(/\.ckpt$/, '.json')));
+  shared.config = { ...shared.config, weights: `${standin}/hf/${HF_LEGACY}` };
+  await control(standin, 'reset');
+  prob = await predict('legacy checkpoint');
+  sent = (await sentBytes(standin)).weights || 0;
+  check(prob && sent === lb.ranged_bytes + PROBE_BYTES,
+    `the released layout is read by ranges without the legacy head: ${sent} B (${lb.ranged_bytes} B needed, the head's storages ${lb.legacy_entry_bytes} B)`);
+  check(prob && plainProb && maxDiff(prob, plainProb) === 0,
+    `…and predicts exactly what the checkpoint without the legacy head predicts (max |Δp| ${prob && plainProb ? maxDiff(prob, plainProb) : '?'})`);
+  const legacyNote = await page.locator('#backend').textContent().catch(() => '');
+  check(prob && !/warning/i.test(legacyNote), `…with no warning in the model note: "${legacyNote}"`);
+  shared.config = { ...shared.config, weights: url };
   // The second visit downloads nothing: the converted weights are cached.
   await control(standin, 'reset');
   prob = await predict('cached weights');
   sent = (await sentBytes(standin)).weights || 0;
   const ready = await page.locator('#weights-ready').textContent().catch(() => '');
   check(prob && sent === 0 && /browser cache/.test(ready), `a second visit loads the weights from the cache (${sent} B downloaded): "${ready}"`);
+  await hubRedirect(page, standin, predict, { plainProb, needed, lb });
   // A server without range support: the whole file, the same prediction.
   await page.evaluate(() => caches.keys().then((ks) => Promise.all(ks.map((k) => caches.delete(k)))));
   await control(standin, 'mode?ranges=off');
@@ -523,6 +553,47 @@ async function rangedWeights(origin, shared, standin) {
   shared.config = { ...shared.config, weights: 'weights/mapper.safetensors' };
   check(w.errors.length === 0, `no page errors (${w.errors.slice(0, 3).join(' / ')})`);
   await ctx.close();
+}
+
+// Hugging Face as it answers: `resolve/` is a 302 to a signed URL on a CDN
+// of another origin (the stand-in's second port), which serves ranges with
+// CORS on GET; in the strict mode it refuses preflights, so only
+// CORS-simple requests reach the file. The weights load by ranges in both
+// modes; the cached weights keep the ETag they were read under, stand
+// while the file is unchanged, and a changed file is fetched again.
+async function hubRedirect(page, standin, predict, { plainProb, needed, lb }) {
+  const clearCache = () => page.evaluate(() => caches.keys().then((ks) => Promise.all(ks.map((k) => caches.delete(k)))));
+  const file = path.join(tmp, 'hf', 'mapitanywhere/mapper/weights/mapper-excl-ood/model.ckpt');
+  const url = `${standin}/hf/${HF_FILE}`;
+  for (const mode of ['redirect', 'strict']) {
+    await clearCache();
+    await control(standin, `mode?hf=${mode}`);
+    await control(standin, 'reset');
+    const prob = await predict(`weights through the Hub's redirect (${mode})`);
+    const sent = (await sentBytes(standin)).weights || 0;
+    check(prob && sent <= needed * 1.01 + PROBE_BYTES && maxDiff(prob, plainProb) === 0,
+      `${mode}: through a 302 to another origin, by ranges (${sent} B, ${needed} B needed), the same prediction`);
+  }
+  // The strict CDN does refuse what a browser preflights (a suffix range).
+  const suffix = await page.evaluate((u) => fetch(u, { headers: { Range: 'bytes=-8192' } }).then((r) => `HTTP ${r.status}`, () => 'refused'), url);
+  check(suffix === 'refused', `the strict CDN refuses a preflighted suffix range (${suffix})`);
+  await control(standin, 'reset');
+  let prob = await predict('cached, unchanged');
+  let sent = (await sentBytes(standin)).weights || 0;
+  let ready = await page.locator('#weights-ready').textContent().catch(() => '');
+  check(prob && sent === 0 && /browser cache/.test(ready), `unchanged on the server, the cached weights stand (${sent} B downloaded): "${ready}"`);
+  // Other bytes (the released layout), the same weights: a new ETag.
+  fs.copyFileSync(opts.legacy, file);
+  await control(standin, 'reset');
+  prob = await predict('changed file');
+  sent = (await sentBytes(standin)).weights || 0;
+  ready = await page.locator('#weights-ready').textContent().catch(() => '');
+  check(prob && sent === lb.ranged_bytes + PROBE_BYTES && !/browser cache/.test(ready) && maxDiff(prob, plainProb) === 0,
+    `a changed file is fetched again, not taken from the cache (${sent} B): "${ready}"`);
+  fs.copyFileSync(opts.checkpoint, file);
+  await clearCache();
+  await control(standin, 'mode?hf=direct');
+  await control(standin, 'reset');
 }
 
 async function tileToken(origin, shared, standin) {
@@ -797,10 +868,19 @@ async function errors(origin, shared, standin) {
   const seq = await pickAt(page, img);
   check(await waitFor(page, (n) => window.mapitState.seq > n && window.mapitState.maskSource === 'overpass', seq, 'retry'),
     'after the rate limit, the next click gets the pair');
-  // Overpass busy.
+  // Overpass busy: a 429, then a 504 from its proxy without CORS headers
+  // (the page sees only a failed fetch): the page says so, waits, asks again.
   await fault(standin, 'overpass', '429');
+  await fault(standin, 'overpass', '504');
+  const busySeq = await pickAt(page, img);
+  check(await waitFor(page, () => [...document.querySelectorAll('.busy')].some((e) => /Overpass is busy; retrying in 1 s/.test(e.textContent)), null, 'busy note'),
+    'a busy Overpass (429, then 504 without CORS) is said to be busy and retried');
+  check(await waitFor(page, (n) => window.mapitState.seq > n && window.mapitState.maskSource === 'overpass', busySeq, 'busy retry'),
+    'after Overpass was busy, the retries get the pair');
+  // Busy for longer than the page's tries: said so, once.
+  await fault(standin, 'overpass', '504', 3);
   await pickAt(page, img);
-  await expectError('#pick-error', /Overpass API is busy/, 'Overpass busy (HTTP 429)');
+  await expectError('#pick-error', /Overpass API is busy .* after 3 tries/, 'Overpass busy beyond the retries');
   await page.screenshot({ path: path.join(opts.out, 'error-overpass.png') });
   // No images nearby: far from the recorded sequence.
   await pickAt(page, { lat: img.lat + 0.05, lon: img.lon + 0.05 });

@@ -45,4 +45,5 @@ node tests/web/e2e.mjs \
   --fixtures tests/fixtures \
   --weights crates/mapper/tests/golden/weights.safetensors \
   --checkpoint crates/mapper/tests/golden/weights_trained.ckpt \
+  --legacy crates/mapper/tests/golden/weights_legacy.ckpt \
   --out "${MAPIT_ARTIFACTS:-out}/web-e2e"

@@ -25,6 +25,10 @@ pub struct Config {
     /// are resolved against the page. The default is MIA's release on
     /// Hugging Face ([`MIA_WEIGHTS`]).
     pub weights: String,
+    /// Seconds to wait before each new try when Overpass is busy (a 429
+    /// or 504, which often arrive without CORS headers and so look like a
+    /// network error): its operators ask for at least 30 s after a 429.
+    pub overpass_retry_s: Vec<u32>,
 }
 
 /// MIA's released Mapper checkpoint on Hugging Face (repository
@@ -44,6 +48,7 @@ impl Default for Config {
             overpass: "https://overpass-api.de/api".into(),
             nominatim: "https://nominatim.openstreetmap.org".into(),
             weights: MIA_WEIGHTS.into(),
+            overpass_retry_s: vec![30, 60, 120],
         }
     }
 }

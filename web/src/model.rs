@@ -12,8 +12,20 @@
 //! pass, on WebGPU when the browser offers an adapter, else on the CPU
 //! backend compiled to WebAssembly. Both backends are `mapit-mapper`'s, the same
 //! code the CLI runs.
+//!
+//! Every request is CORS-simple: Hugging Face's `resolve/` URL redirects to
+//! a CDN of another origin whose preflights can fail, and the Fetch
+//! standard safelists only `Range: bytes=N-` and `bytes=N-M`. So the file's
+//! length comes from a one-byte range at offset 0 (its `Content-Range`),
+//! and the ranges the reader plans are all `bytes=N-M`. Whatever keeps the
+//! ranges from being read — no `Content-Range` the page may see, a request
+//! the network refuses, a 200 instead of a 206, an `ETag` that changes
+//! between ranges — ends in one whole-file GET, with the same result. The
+//! cached weights keep the `ETag` they were read under; a later visit asks
+//! for it again (HEAD, also simple) and downloads a changed file anew,
+//! never mixing it with what is cached.
 
-use mapit_mapper::ranged::{first_range_header, range_header};
+use mapit_mapper::ranged::{parse_content_range, range_header};
 use mapit_mapper::{
     preprocess, Gravity, PreprocessOptions, Preprocessed, RangedCheckpoint, StoreAs, Weights,
 };
@@ -66,22 +78,58 @@ async fn cache() -> Option<web_sys::Cache> {
     c.dyn_into().ok()
 }
 
-async fn cached(url: &str) -> Option<Vec<u8>> {
+/// The header of a cached entry that holds the `ETag` it was read under.
+const ETAG_HEADER: &str = "x-mapit-etag";
+
+/// The cached weights for `url` and the `ETag` they were read under.
+async fn cached(url: &str) -> Option<(Vec<u8>, Option<String>)> {
     let c = cache().await?;
     let hit = JsFuture::from(c.match_with_str(url)).await.ok()?;
     let resp: web_sys::Response = hit.dyn_into().ok()?;
+    let etag = resp.headers().get(ETAG_HEADER).ok().flatten();
     let buf = JsFuture::from(resp.array_buffer().ok()?).await.ok()?;
-    Some(js_sys::Uint8Array::new(&buf).to_vec())
+    Some((js_sys::Uint8Array::new(&buf).to_vec(), etag))
 }
 
-async fn store(url: &str, bytes: &[u8]) {
+async fn store(url: &str, bytes: &[u8], etag: Option<&str>) {
     let Some(c) = cache().await else { return };
     let arr = js_sys::Uint8Array::from(bytes);
-    let Ok(resp) = web_sys::Response::new_with_opt_buffer_source(Some(&arr)) else {
+    let init = web_sys::ResponseInit::new();
+    if let Some(e) = etag {
+        let Ok(headers) = web_sys::Headers::new() else {
+            return;
+        };
+        if headers.set(ETAG_HEADER, e).is_err() {
+            return;
+        }
+        init.set_headers(&headers);
+    }
+    let Ok(resp) = web_sys::Response::new_with_opt_buffer_source_and_init(Some(&arr), &init) else {
         return;
     };
     // A full cache (quota) only costs the next visit a download.
     let _ = JsFuture::from(c.put_with_str(url, &resp)).await;
+}
+
+/// Whether the file at `url` is no longer the one read under `etag`: its
+/// `ETag` now (a HEAD, which follows the redirect like the GETs) differs.
+/// Without an `ETag` to compare, or without an answer (offline), the cached
+/// weights stand.
+async fn changed(url: &str, etag: Option<&str>) -> bool {
+    let Some(etag) = etag else { return false };
+    let mut call = net::Call::get(url);
+    call.method = "HEAD";
+    call.timeout_ms = 15_000;
+    match net::send(&call).await {
+        Ok(a) if a.ok() => a.etag.is_some_and(|now| now != etag),
+        _ => false,
+    }
+}
+
+async fn forget(url: &str) {
+    if let Some(c) = cache().await {
+        let _ = JsFuture::from(c.delete_with_str(url)).await;
+    }
 }
 
 /// Forgets every cached weights file.
@@ -113,6 +161,10 @@ pub struct Fetched {
     /// checkpoint).
     pub size: u64,
     pub from_cache: bool,
+    /// The warning about tensors of the file that the architecture does
+    /// not read and that were dropped ([`Weights::ignored_warning`]), for
+    /// the model note; MIA's legacy confidence head gets none.
+    pub warning: Option<String>,
 }
 
 /// Parses weights; the error names where they came from.
@@ -133,7 +185,9 @@ async fn keep(
     w: Weights,
     body: Option<Vec<u8>>,
     precision: StoreAs,
+    etag: Option<String>,
 ) -> Result<Fetched, String> {
+    let warning = w.ignored_warning();
     let (weights, bytes) = match (body, precision) {
         (Some(b), StoreAs::F32) if !b.starts_with(b"PK") => (w, b),
         (_, StoreAs::F32) => {
@@ -146,73 +200,86 @@ async fn keep(
             (parse(&b, &format!("the f16 conversion of {url}"))?, b)
         }
     };
-    store(url, &bytes).await;
+    store(url, &bytes, etag.as_deref()).await;
     Ok(Fetched {
         weights,
         size: bytes.len() as u64,
         from_cache: false,
+        warning,
     })
 }
 
-/// The weights at `url`: from the cache, else downloaded with `progress`
-/// (bytes so far, and the total once known) and then cached. A checkpoint
-/// is read by ranges where the server honours them; one that answers 200
-/// sends the whole file, read the ordinary way. A download is kept in
-/// `precision` (see [`keep`]); cached weights are used in whichever
-/// precision an earlier visit kept them. Runs in the Mapper worker, whose
-/// termination is the cancel.
+/// The weights at `url`: from the cache (unless the file changed since),
+/// else downloaded with `progress` (bytes so far, and the total once known)
+/// and then cached. A checkpoint is read by ranges where the server lets
+/// the page (see the module doc); otherwise, or for a safetensors file, the
+/// whole file is read the ordinary way. A download is kept in `precision`
+/// (see [`keep`]); cached weights are used in whichever precision an
+/// earlier visit kept them. Runs in the Mapper worker, whose termination
+/// is the cancel.
 pub async fn fetch_weights(
     url: &str,
     precision: StoreAs,
     progress: impl Fn(u64, Option<u64>),
 ) -> Result<Fetched, String> {
-    if let Some(b) = cached(url).await {
-        return Ok(Fetched {
-            weights: parse(&b, url)?,
-            size: b.len() as u64,
-            from_cache: true,
-        });
+    if let Some((b, etag)) = cached(url).await {
+        if !changed(url, etag.as_deref()).await {
+            return Ok(Fetched {
+                weights: parse(&b, url)?,
+                size: b.len() as u64,
+                from_cache: true,
+                warning: None,
+            });
+        }
+        forget(url).await;
     }
-    let unreachable = |e| network_failure(url, e);
     // A safetensors file is read whole; anything else may be a checkpoint.
     let path = url.split(['?', '#']).next().unwrap_or(url);
     if !path.ends_with(".safetensors") {
-        let tail = vec![("Range".to_string(), first_range_header())];
-        let first = net::get_with_progress(url, &tail, 30 * 60_000, |n, _| progress(n, None))
-            .await
-            .map_err(unreachable)?;
-        match first.status {
-            200 => {
-                let w = parse(&first.body, url)?;
-                return keep(url, w, Some(first.body), precision).await;
-            }
-            206 => {
-                if let Some(w) = read_ranges(url, first, &progress).await? {
-                    return keep(url, w, None, precision).await;
+        // The length, from a simple range at offset 0 (see the module doc).
+        let probe = vec![("Range".to_string(), range_header(&(0..1)))];
+        // A network error here is answered by the whole-file GET below.
+        if let Ok(first) =
+            net::get_with_progress(url, &probe, 60_000, |n, _| progress(n, None)).await
+        {
+            match first.status {
+                200 => {
+                    let w = parse(&first.body, url)?;
+                    let etag = first.etag.clone();
+                    return keep(url, w, Some(first.body), precision, etag).await;
                 }
-                // Not a ZIP archive after all: read it whole below.
+                206 => {
+                    if let Some((w, etag)) = read_ranges(url, first, &progress).await? {
+                        return keep(url, w, None, precision, etag).await;
+                    }
+                    // Not a ZIP archive, or the ranges could not be read:
+                    // the whole file below.
+                }
+                s => return Err(refused(url, s)),
             }
-            s => return Err(refused(url, s)),
         }
     }
     let a = net::get_with_progress(url, &[], 30 * 60_000, &progress)
         .await
-        .map_err(unreachable)?;
+        .map_err(|e| network_failure(url, e))?;
     if !a.ok() {
         return Err(refused(url, a.status));
     }
     let w = parse(&a.body, url)?;
-    keep(url, w, Some(a.body), precision).await
+    let etag = a.etag.clone();
+    keep(url, w, Some(a.body), precision, etag).await
 }
 
-/// The rest of a ranged read whose first answer was a 206 for the end of
-/// the file: the state_dict's weights. `None` when the end of the file is
-/// no ZIP archive's.
+/// The rest of a ranged read whose first answer was a 206 for its first
+/// byte: the state_dict's weights and the `ETag` they were read under.
+/// `None` when the ranges cannot be read to the end (no usable
+/// `Content-Range`, a request that fails, a 200, the `ETag` changing) or
+/// the file is no ZIP archive: the caller reads the whole file instead.
 async fn read_ranges(
     url: &str,
     first: net::Answer,
     progress: &impl Fn(u64, Option<u64>),
-) -> Result<Option<Weights>, String> {
+) -> Result<Option<(Weights, Option<String>)>, String> {
     let unusable =
         |e: mapit_mapper::WeightsError| format!("The checkpoint at {url} is not usable: {e}");
     let not_zip = |e: &mapit_mapper::WeightsError| {
@@ -221,37 +288,40 @@ async fn read_ranges(
             mapit_mapper::WeightsError::Zip(mapit_core::zip::ZipError::NotZip)
         )
     };
-    let mut reader =
-        match RangedCheckpoint::from_first_answer(first.content_range.as_deref(), first.body) {
-            Err(e) if not_zip(&e) => return Ok(None),
-            r => r.map_err(unusable)?,
-        };
+    let Some((_, total)) = first.content_range.as_deref().and_then(parse_content_range) else {
+        return Ok(None);
+    };
+    let etag = first.etag;
+    let mut reader = RangedCheckpoint::new(total);
     while !reader.is_complete() {
         for want in reader.wanted().to_vec() {
             let done = reader.transferred();
             let sd = reader.state_dict_bytes();
             let total = (sd > 0).then_some(sd);
-            let a = net::get_with_progress(
+            let Ok(a) = net::get_with_progress(
                 url,
                 &[("Range".to_string(), range_header(&want))],
                 30 * 60_000,
                 |n, _| progress(done + n, total),
             )
             .await
-            .map_err(|e| network_failure(url, e))?;
+            else {
+                return Ok(None);
+            };
             match a.status {
-                206 => {}
-                // Ranges stopped being honoured: the whole file is as good.
-                200 => return Weights::from_bytes(&a.body).map(Some).map_err(unusable),
+                206 if a.etag == etag => {}
+                // A 200, or another version of the file: read it whole.
+                200 | 206 => return Ok(None),
                 s => return Err(refused(url, s)),
             }
             match reader.supply_answer(want, a.content_range.as_deref(), a.body) {
                 Err(e) if not_zip(&e) => return Ok(None),
+                Err(mapit_mapper::WeightsError::Ranged(_)) => return Ok(None),
                 r => r.map_err(unusable)?,
             }
         }
     }
-    reader.finish().map(Some).map_err(unusable)
+    reader.finish().map(|w| Some((w, etag))).map_err(unusable)
 }
 
 /// Mapper's input for a photo (gravity alignment, resize, padding).

@@ -44,6 +44,8 @@ pub struct Answer {
     pub body: Vec<u8>,
     /// `Content-Range` of a 206 answer.
     pub content_range: Option<String>,
+    /// The `ETag`, where the server sends and exposes one.
+    pub etag: Option<String>,
 }
 
 impl Answer {
@@ -126,10 +128,12 @@ async fn start(call: &Call<'_>) -> Result<Response, Error> {
 pub async fn send(call: &Call<'_>) -> Result<Answer, Error> {
     let resp = start(call).await?;
     let content_range = resp.headers().get("content-range");
+    let etag = resp.headers().get("etag");
     Ok(Answer {
         status: resp.status(),
         body: resp.binary().await?,
         content_range,
+        etag,
     })
 }
 
@@ -149,6 +153,7 @@ pub async fn get_with_progress(
     let resp = start(&call).await?;
     let status = resp.status();
     let content_range = resp.headers().get("content-range");
+    let etag = resp.headers().get("etag");
     let total = resp
         .headers()
         .get("content-length")
@@ -158,6 +163,7 @@ pub async fn get_with_progress(
             status,
             body: Vec::new(),
             content_range,
+            etag,
         });
     };
     let reader: web_sys::ReadableStreamDefaultReader = stream.get_reader().unchecked_into();
@@ -182,6 +188,7 @@ pub async fn get_with_progress(
         status,
         body,
         content_range,
+        etag,
     })
 }
 

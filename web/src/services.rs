@@ -44,6 +44,10 @@ pub fn mapillary_message(e: &ApiError) -> String {
             e.status, e.message
         ),
         ErrorKind::NotFound => format!("Mapillary has no such image ({}).", e.message),
+        ErrorKind::QueryTimeout => format!(
+            "Mapillary ran out of time for this search (HTTP {}: {}): the area is dense. Try again, or zoom in.",
+            e.status, e.message
+        ),
         _ => format!(
             "Mapillary refused the request (HTTP {}: {}).",
             e.status, e.message
@@ -130,7 +134,19 @@ pub async fn thumbnail(e: &ImageEntity) -> Result<Vec<u8>, String> {
 
 /// OSM around a point: the data engine's Overpass query for a box of
 /// `half_m` around it, as OSM XML bytes.
-pub async fn overpass(cfg: &Config, lat: f64, lon: f64, half_m: f64) -> Result<Vec<u8>, String> {
+///
+/// A busy Overpass answers 429 or 504, and often without CORS headers, so
+/// the page sees only a network error: both are taken for "busy" and asked
+/// again after each of `cfg.overpass_retry_s`, telling the visitor through
+/// `waiting` ("Overpass is busy; retrying in 30 s"), which returns false
+/// when the answer is no longer wanted (another photo was picked).
+pub async fn overpass(
+    cfg: &Config,
+    lat: f64,
+    lon: f64,
+    half_m: f64,
+    waiting: &dyn Fn(String) -> bool,
+) -> Result<Vec<u8>, String> {
     let b = box_around(lat, lon, half_m)?;
     let q = mapit_osm::overpass::bbox_query(b.south, b.west, b.north, b.east);
     let body = mapit_osm::overpass::form_body(&q);
@@ -139,23 +155,62 @@ pub async fn overpass(cfg: &Config, lat: f64, lon: f64, half_m: f64) -> Result<V
         method: "POST",
         body: Some(&body),
         content_type: Some("application/x-www-form-urlencoded"),
-        timeout_ms: 90_000,
+        timeout_ms: 1000 * (mapit_osm::overpass::QUERY_TIMEOUT_S + 60),
         ..Call::get(&url)
     };
-    let a = net::send(&call)
-        .await
-        .map_err(|e| net::network_error("The Overpass API", e))?;
-    match a.status {
-        200..=299 => Ok(a.body),
-        429 | 504 => Err(format!(
-            "The Overpass API is busy (HTTP {}). Wait a little and pick the photo again.",
-            a.status
-        )),
-        s => Err(format!(
-            "The Overpass API failed (HTTP {s}: {}).",
-            net::excerpt(&a.body)
-        )),
+    let mut delays = cfg.overpass_retry_s.iter().copied();
+    loop {
+        let busy = match net::send(&call).await {
+            Ok(a) if (200..300).contains(&a.status) => return Ok(a.body),
+            Ok(a) if matches!(a.status, 429 | 504) => format!("HTTP {}", a.status),
+            Ok(a) => {
+                return Err(format!(
+                    "The Overpass API failed (HTTP {}: {}).",
+                    a.status,
+                    net::excerpt(&a.body)
+                ))
+            }
+            // A 429 or 504 without CORS headers reads as a failed fetch.
+            Err(_) => {
+                "no answer the page may read: a 429 or 504 without CORS headers, or the network"
+                    .into()
+            }
+        };
+        let Some(s) = delays.next() else {
+            return Err(format!(
+                "The Overpass API is busy ({busy}) and stayed so after {} tries. Wait a minute and pick the photo again.",
+                cfg.overpass_retry_s.len() + 1
+            ));
+        };
+        if !waiting(format!("Overpass is busy; retrying in {s} s …")) {
+            return Err("The Overpass answer is no longer wanted.".into());
+        }
+        sleep_ms(s.saturating_mul(1000)).await;
+        if !waiting("Fetching OSM around the photo (Overpass) …".into()) {
+            return Err("The Overpass answer is no longer wanted.".into());
+        }
     }
+}
+
+/// Resolves after `ms` milliseconds, in a page or a worker (the global's
+/// `setTimeout`).
+async fn sleep_ms(ms: u32) {
+    use wasm_bindgen::JsCast;
+    let p = js_sys::Promise::new(&mut |resolve, _| {
+        let g = js_sys::global();
+        let set = js_sys::Reflect::get(&g, &"setTimeout".into())
+            .ok()
+            .and_then(|f| f.dyn_into::<js_sys::Function>().ok());
+        match set {
+            Some(f) => {
+                let _ = f.call2(&g, &resolve, &ms.into());
+            }
+            None => {
+                let _ = resolve.call0(&g);
+            }
+        }
+    });
+    let _ = wasm_bindgen_futures::JsFuture::from(p).await;
 }
 
 pub use mapit_osm::nominatim::Place;

@@ -129,6 +129,7 @@ async fn load(msg: JsValue) {
                 .map(|a| a.to_vec())
                 .unwrap_or_default();
             crate::model::parse(&bytes, &source).map(|weights| crate::model::Fetched {
+                warning: weights.ignored_warning(),
                 weights,
                 size: bytes.len() as u64,
                 from_cache: false,
@@ -139,14 +140,18 @@ async fn load(msg: JsValue) {
         weights,
         size,
         from_cache,
+        warning,
     } = match fetched {
         Ok(f) => f,
         Err(e) => return failed(0.0, e),
     };
     let c = weights.config().clone();
     stage(0.0, "starting the backend");
-    let (backend, note) = start(&weights, device).await;
+    let (backend, mut note) = start(&weights, device).await;
     drop(weights);
+    if let Some(w) = warning {
+        note = format!("{note} Warning: {w}.");
+    }
     let (kind, storage) = match &backend {
         Backend::Gpu(g) => ("webgpu", storage_name(g.weight_storage())),
         Backend::Cpu(_) => ("cpu", "f32"),

@@ -301,15 +301,24 @@ pub fn run(args: CurateArgs, v: Verbosity) -> Result<bool> {
         abort_after_writes: None,
         mode,
     };
-    let report = engine.run(&options, &bars)?;
+    let report = match engine.run(&options, &bars) {
+        // A spent daily budget is a clean stop, not a failure: exit 1, as
+        // for items left to retry, so a scheduler runs the job again later.
+        Err(mapit_engine::EngineError::Budget(why)) => {
+            eprintln!("stopped: {why}");
+            return Ok(false);
+        }
+        r => r?,
+    };
     for p in &report.places {
         if let Some(e) = &p.error {
             eprintln!("error: {}: {e}", p.name);
         } else if p.failed > 0 && !v.quiet {
             eprintln!(
-                "{}: {} images dropped by errors, listed in {}",
+                "{}: {} items dropped by errors ({} of them waiting for a retry: run again), listed in {}",
                 p.name,
                 p.failed,
+                p.to_retry,
                 p.dir.join("failed.jsonl").display()
             );
         }
@@ -328,6 +337,15 @@ pub fn run(args: CurateArgs, v: Verbosity) -> Result<bool> {
         Mode::Shard(s) => println!("shard {s}: {}", report.request_line()),
         Mode::Finalize => println!("job: {}", report.request_line()),
         _ => println!("{}", report.request_line()),
+    }
+    if let Some(w) = report.wait_line() {
+        println!("{w}");
+    }
+    if report.to_retry() > 0 {
+        println!(
+            "{} items are waiting for a retry (failed for a transient reason): run the same command again",
+            report.to_retry()
+        );
     }
     Ok(report.all_ok())
 }

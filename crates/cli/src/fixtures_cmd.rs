@@ -76,6 +76,7 @@ pub fn run(cmd: FixturesCmd) -> anyhow::Result<bool> {
                 anyhow::anyhow!("--tile-auth {tile_auth}: either, header or query")
             })?,
             ranges: !no_ranges,
+            ..mapit_standin::Modes::default()
         },
     };
     let s = mapit_standin::StandIn::start(options)

@@ -151,6 +151,7 @@ pub fn run(args: PredictArgs, v: Verbosity) -> Result<bool> {
     let bytes = fsio::read(&args.weights)?;
     let weights =
         Weights::from_bytes(&bytes).with_context(|| format!("{}", args.weights.display()))?;
+    crate::weights_cmd::warn_ignored(&args.weights.display().to_string(), &weights);
     drop(bytes);
     let model = Model::new(&weights, args.backend)?;
     let t_load = t0.elapsed();

@@ -43,6 +43,15 @@ pub struct ConvertArgs {
     pub f16: bool,
 }
 
+/// One warning on stderr naming the tensors of `source` that the
+/// architecture does not read (MIA's legacy confidence head is dropped
+/// without one); printed also with `--quiet`.
+pub fn warn_ignored(source: &str, weights: &Weights) {
+    if let Some(w) = weights.ignored_warning() {
+        eprintln!("warning: {source}: {w}");
+    }
+}
+
 pub fn run(cmd: WeightsCmd, v: Verbosity) -> Result<bool> {
     match cmd {
         WeightsCmd::Convert(a) => {
@@ -51,8 +60,10 @@ pub fn run(cmd: WeightsCmd, v: Verbosity) -> Result<bool> {
             match (&a.input, &a.from_url) {
                 (Some(input), _) => {
                     let bytes = fsio::read(input)?;
-                    let out = mapit_mapper::convert(&bytes, store)
+                    let weights = Weights::from_bytes(&bytes)
                         .with_context(|| format!("{}", input.display()))?;
+                    warn_ignored(&input.display().to_string(), &weights);
+                    let out = weights.to_safetensors(store);
                     fsio::write_atomic(&a.output, &out)?;
                     if !v.quiet {
                         eprintln!(
@@ -83,6 +94,7 @@ pub fn run(cmd: WeightsCmd, v: Verbosity) -> Result<bool> {
                         bar.set_position(done);
                     })?;
                     bar.finish_and_clear();
+                    warn_ignored(url, &fetched.weights);
                     let out = fetched.weights.to_safetensors(store);
                     fsio::write_atomic(&a.output, &out)?;
                     if !v.quiet {
@@ -107,6 +119,7 @@ pub fn run(cmd: WeightsCmd, v: Verbosity) -> Result<bool> {
         WeightsCmd::Inspect { file } => {
             let bytes = fsio::read(&file)?;
             let w = Weights::from_bytes(&bytes).with_context(|| format!("{}", file.display()))?;
+            warn_ignored(&file.display().to_string(), &w);
             println!("{}: {} tensors", file.display(), w.tensors().len());
             println!("{:#?}", w.config());
         }

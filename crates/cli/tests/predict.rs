@@ -44,6 +44,89 @@ fn predict_matches_the_pytorch_reference_end_to_end() {
     }
 }
 
+/// MIA's released layout: the old confidence head's three tensors beside
+/// the state_dict, and OmegaConf `hyper_parameters`. `predict` and
+/// `weights convert` take it without a warning and give what they give on
+/// the same checkpoint without those tensors; a misshapen tensor is still
+/// an error that names it; an unknown tensor is dropped with a warning.
+#[test]
+fn the_released_layout_with_the_legacy_head_loads_and_predicts_the_same() {
+    let dir = tmp("predict-legacy");
+    let photo = reference_photo(&dir);
+    let mut probs = Vec::new();
+    for (i, w) in ["weights_legacy.ckpt", "weights_trained.ckpt"]
+        .iter()
+        .enumerate()
+    {
+        let out = dir.join(format!("pred{i}"));
+        let r = predict_reference(&golden(w), &photo, &out, &[]);
+        let stderr = String::from_utf8_lossy(&r.stderr);
+        assert!(r.status.success(), "{w}: {stderr}");
+        assert!(!stderr.contains("warning"), "{w}: {stderr}");
+        probs.push(npy(&out.join("lund01_prob.npy")).data);
+    }
+    assert_eq!(probs[0], probs[1]);
+
+    let mut converted = Vec::new();
+    for w in ["weights_legacy.ckpt", "weights_trained.ckpt"] {
+        let st = dir.join(format!("{w}.safetensors"));
+        let r = mapit(&[
+            "weights",
+            "convert",
+            golden(w).to_str().unwrap(),
+            "-o",
+            st.to_str().unwrap(),
+        ]);
+        let stderr = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            r.status.success() && !stderr.contains("warning"),
+            "{stderr}"
+        );
+        converted.push(std::fs::read(&st).unwrap());
+    }
+    assert_eq!(converted[0], converted[1]);
+
+    let out = dir.join("misshapen");
+    let r = predict_reference(&golden("weights_legacy_misshapen.ckpt"), &photo, &out, &[]);
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("weights_legacy_misshapen.ckpt")
+            && stderr
+                .contains("misshapen: decoder.segmentation_head.4.bias expected [6], found [5]"),
+        "{stderr}"
+    );
+
+    // An unknown tensor: dropped, with one warning naming it.
+    let w = mapit_mapper::Weights::from_bytes(&converted[1]).unwrap();
+    let extra = mapit_mapper::Tensor::zeros(vec![3]);
+    let tensors = w
+        .tensors()
+        .iter()
+        .map(|(k, t)| (k.as_str(), t))
+        .chain([("decoder.extra_head.weight", &extra)]);
+    let file = dir.join("extra.safetensors");
+    std::fs::write(
+        &file,
+        mapit_mapper::safetensors::serialize(
+            tensors,
+            mapit_mapper::StoreAs::F32,
+            &Default::default(),
+        ),
+    )
+    .unwrap();
+    let out = dir.join("extra");
+    let r = predict_reference(&file, &photo, &out, &[]);
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{stderr}");
+    assert_eq!(stderr.matches("warning").count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("extra.safetensors") && stderr.contains("decoder.extra_head.weight"),
+        "{stderr}"
+    );
+    assert_eq!(npy(&out.join("lund01_prob.npy")).data, probs[1]);
+}
+
 #[test]
 fn weights_convert_round_trips_and_eval_scores_a_perfect_prediction() {
     let dir = tmp("predict-conv");

@@ -204,8 +204,11 @@ pub struct Limits {
     pub concurrency: usize,
     /// Requests per second per service.
     pub rates: BTreeMap<Service, f64>,
-    /// Timeout of one request, s.
+    /// Timeout of one request, s (Overpass: `overpass_timeout_s`).
     pub timeout_s: f64,
+    /// Timeout of one Overpass request, s: longer than the `[timeout:180]`
+    /// the query asks the server for, plus the download (tens of MB).
+    pub overpass_timeout_s: f64,
     /// Attempts per request, the first included.
     pub max_attempts: u32,
     /// First backoff, ms (doubles per retry).
@@ -214,6 +217,22 @@ pub struct Limits {
     pub backoff_max_ms: u64,
     /// Seed of the backoff jitter.
     pub seed: u64,
+    /// Per service: how long a spent rate-limit window stays closed when
+    /// the server names no time (no `Retry-After`, no slot in Overpass's
+    /// status page), s. Mapillary's limits are per minute; Overpass's
+    /// operators ask for at least 30 s after a 429.
+    pub windows_s: BTreeMap<Service, f64>,
+    /// Windows one request may wait for before it is given up (and
+    /// recorded for the next run).
+    pub max_waits: u32,
+    /// Coverage tiles fetched per UTC day, all runs of the job on this
+    /// machine together (Mapillary's vector tiles are limited per day);
+    /// the run stops cleanly before it would pass the budget.
+    pub tiles_per_day: u64,
+    /// Where run-to-run state that belongs to no dataset is kept (the
+    /// daily tile count); none: `$MAPIT_STATE_DIR`, `$XDG_STATE_HOME/mapit`
+    /// or `~/.local/state/mapit`.
+    pub state_dir: Option<PathBuf>,
 }
 
 impl Default for Limits {
@@ -234,10 +253,24 @@ impl Default for Limits {
             .into_iter()
             .collect(),
             timeout_s: 120.0,
+            overpass_timeout_s: 300.0,
             max_attempts: 6,
             backoff_base_ms: 500,
             backoff_max_ms: 60_000,
             seed: 0,
+            windows_s: [
+                (Service::Nominatim, 60.0),
+                (Service::Tiles, 60.0),
+                (Service::Graph, 60.0),
+                (Service::Cdn, 60.0),
+                (Service::Overpass, 30.0),
+            ]
+            .into_iter()
+            .collect(),
+            max_waits: 30,
+            // Mapillary's documented daily limit for vector tiles.
+            tiles_per_day: 50_000,
+            state_dir: None,
         }
     }
 }
@@ -498,16 +531,31 @@ impl Config {
             }
         }
         let l = &self.limits;
-        if l.concurrency == 0 || l.max_attempts == 0 || l.timeout_s.is_nan() || l.timeout_s <= 0.0 {
+        if l.concurrency == 0
+            || l.max_attempts == 0
+            || !(l.timeout_s > 0.0 && l.timeout_s.is_finite())
+            || !(l.overpass_timeout_s > 0.0 && l.overpass_timeout_s.is_finite())
+        {
             return Err(bad(
                 "limits".into(),
-                "concurrency, max_attempts and timeout_s must be positive".into(),
+                "concurrency, max_attempts, timeout_s and overpass_timeout_s must be positive"
+                    .into(),
             ));
         }
         if let Some((s, r)) = l.rates.iter().find(|(_, r)| r.is_nan() || **r <= 0.0) {
             return Err(bad(
                 format!("limits.rates.{}", s.name()),
                 format!("{r} is not a positive rate"),
+            ));
+        }
+        if let Some((s, w)) = l
+            .windows_s
+            .iter()
+            .find(|(_, w)| !(w.is_finite() && **w >= 0.0))
+        {
+            return Err(bad(
+                format!("limits.windows_s.{}", s.name()),
+                format!("{w} is not a length of time in seconds"),
             ));
         }
         let m = &self.metadata;

@@ -69,11 +69,16 @@ struct RawServices {
 struct RawLimits {
     concurrency: Option<usize>,
     timeout_s: Option<f64>,
+    overpass_timeout_s: Option<f64>,
     max_attempts: Option<u32>,
     backoff_base_ms: Option<u64>,
     backoff_max_ms: Option<u64>,
     seed: Option<u64>,
     rates: Option<BTreeMap<String, f64>>,
+    windows_s: Option<BTreeMap<String, f64>>,
+    max_waits: Option<u32>,
+    tiles_per_day: Option<u64>,
+    state_dir: Option<PathBuf>,
 }
 
 #[derive(Deserialize)]
@@ -211,21 +216,30 @@ impl RawConfig {
             let d = &mut c.limits;
             d.concurrency = l.concurrency.unwrap_or(d.concurrency);
             d.timeout_s = l.timeout_s.unwrap_or(d.timeout_s);
+            d.overpass_timeout_s = l.overpass_timeout_s.unwrap_or(d.overpass_timeout_s);
             d.max_attempts = l.max_attempts.unwrap_or(d.max_attempts);
             d.backoff_base_ms = l.backoff_base_ms.unwrap_or(d.backoff_base_ms);
             d.backoff_max_ms = l.backoff_max_ms.unwrap_or(d.backoff_max_ms);
             d.seed = l.seed.unwrap_or(d.seed);
-            for (k, v) in l.rates.unwrap_or_default() {
-                let s = Service::ALL
+            d.max_waits = l.max_waits.unwrap_or(d.max_waits);
+            d.tiles_per_day = l.tiles_per_day.unwrap_or(d.tiles_per_day);
+            d.state_dir = l.state_dir.or(d.state_dir.take());
+            let service = |table: &str, k: &str| {
+                Service::ALL
                     .into_iter()
                     .find(|s| s.name() == k)
                     .ok_or_else(|| {
                         bad(
-                            format!("limits.rates.{k}"),
+                            format!("limits.{table}.{k}"),
                             "is not nominatim, tiles, graph, cdn or overpass".into(),
                         )
-                    })?;
-                d.rates.insert(s, v);
+                    })
+            };
+            for (k, v) in l.rates.unwrap_or_default() {
+                d.rates.insert(service("rates", &k)?, v);
+            }
+            for (k, v) in l.windows_s.unwrap_or_default() {
+                d.windows_s.insert(service("windows_s", &k)?, v);
             }
         }
         if let Some(p) = self.points {

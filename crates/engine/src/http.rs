@@ -7,9 +7,19 @@
 //! times without backoff (bad tokens included) and had no Nominatim throttle
 //!. Here every answer goes through a [`Verdict`]:
 //! the caller's classifier says whether a response is data, a retryable
-//! failure (timeouts, 429, 5xx, `"is_transient": true`, a truncated body,
-//! an Overpass runtime-error remark) or a permanent one (bad token, missing
-//! image), and only the retryable ones are tried again.
+//! failure (timeouts, 5xx, `"is_transient": true`, a truncated body, an
+//! Overpass "timed out" remark), a spent rate-limit window (429, Mapillary's
+//! code 4), a request the server cannot afford at that size (a Graph query
+//! timeout, an Overpass "out of memory" remark: the caller asks for less),
+//! or a permanent failure (bad token, missing image), and only the
+//! retryable ones are tried again as they are.
+//!
+//! A spent window is a window, not a blip: the whole service pauses (every
+//! worker) until it reopens — for the `Retry-After` the server sent, in
+//! full; for the slot the service's status page names (Overpass's
+//! `/api/status`); or for the window's documented length — and those waits
+//! are not attempts. The wall time a service stayed closed is counted
+//! ([`Client::waited`]) for the run's summary.
 //!
 //! The Mapillary token is never part of a URL: [`Client::get`] takes the
 //! headers of a [`mapit_mapillary::request::Request`], whose
@@ -30,6 +40,14 @@ pub enum Verdict {
     Accept,
     /// Try again after a backoff; the text says why.
     Retry(String),
+    /// The service's rate-limit window is spent (HTTP 429, Mapillary's code
+    /// 4): pause the service until it reopens, then ask again. Not an
+    /// attempt.
+    Wait(String),
+    /// The server cannot answer a request this large (a Graph search that
+    /// timed out, an Overpass query that ran out of memory): repeating it
+    /// would fail the same way, so the caller is told to ask for less.
+    Shrink(String),
     /// Give up; the text says why.
     Fail(String),
     /// Give up, and nothing else will work either (a rejected token).
@@ -73,6 +91,17 @@ pub enum HttpError {
         /// Why.
         reason: String,
     },
+    /// The server could not afford the request at this size: ask for less
+    /// (a smaller box). A later run may succeed, so it counts as transient.
+    #[error("{service} {url}: too large for the server: {reason}")]
+    TooLarge {
+        /// Service name.
+        service: &'static str,
+        /// The URL.
+        url: String,
+        /// The classifier's reason.
+        reason: String,
+    },
     /// The run is stopping (an abort was requested).
     #[error("stopped before {url} could be requested")]
     Stopped {
@@ -90,6 +119,7 @@ impl HttpError {
             HttpError::Permanent { url, .. }
             | HttpError::Exhausted { url, .. }
             | HttpError::Fatal { url, .. }
+            | HttpError::TooLarge { url, .. }
             | HttpError::Stopped { url } => *url = safe.to_string(),
         }
         self
@@ -268,6 +298,17 @@ impl std::fmt::Debug for Redactor {
     }
 }
 
+/// The `User-Agent` mapit sends: the project and a working contact (the
+/// repository, as Cargo.toml and README name it), which Overpass (406
+/// without one) and Nominatim's usage policy ask for.
+pub const USER_AGENT: &str = concat!(
+    "mapit/",
+    env!("CARGO_PKG_VERSION"),
+    " (+",
+    env!("CARGO_PKG_REPOSITORY"),
+    ")"
+);
+
 /// Client settings.
 #[derive(Debug, Clone)]
 pub struct ClientOptions {
@@ -284,22 +325,72 @@ pub struct ClientOptions {
     pub seed: u64,
     /// Largest body accepted, bytes.
     pub max_body: u64,
+    /// Per service: how long a spent rate-limit window stays closed when
+    /// the server names no time of its own (missing: [`DEFAULT_WINDOW`]).
+    pub windows: BTreeMap<Service, Duration>,
+    /// Per service: a page that names when the next slot opens, asked
+    /// after a 429 (Overpass's `/api/status`).
+    pub slot_status: BTreeMap<Service, String>,
+    /// Per service: the timeout of one request when it differs from
+    /// `retry.timeout` (Overpass: longer than the query's own
+    /// `[timeout:…]` plus the download).
+    pub timeouts: BTreeMap<Service, Duration>,
+    /// Windows one request may wait for before it counts as exhausted.
+    pub max_waits: u32,
 }
+
+impl ClientOptions {
+    /// The client of a run of `config`'s job, as one of `share` parts
+    /// (each of N shards takes 1/N of the job's rates).
+    pub fn for_job(config: &mapit_config::Config, share: f64) -> ClientOptions {
+        let l = &config.limits;
+        let overpass = config.services.overpass.trim_end_matches('/');
+        let timeout = Duration::from_secs_f64(l.timeout_s);
+        let overpass_timeout = Duration::from_secs_f64(l.overpass_timeout_s);
+        ClientOptions {
+            user_agent: config
+                .user_agent
+                .clone()
+                .unwrap_or_else(|| USER_AGENT.to_owned()),
+            concurrency: l.concurrency,
+            rates: l.rates.iter().map(|(s, r)| (*s, r / share)).collect(),
+            retry: RetryPolicy {
+                max_attempts: l.max_attempts,
+                base_delay: Duration::from_millis(l.backoff_base_ms),
+                max_delay: Duration::from_millis(l.backoff_max_ms),
+                timeout,
+            },
+            seed: l.seed,
+            max_body: 1 << 30,
+            windows: l
+                .windows_s
+                .iter()
+                .map(|(s, w)| (*s, Duration::from_secs_f64(*w)))
+                .collect(),
+            slot_status: [(Service::Overpass, format!("{overpass}/status"))].into(),
+            timeouts: [(Service::Overpass, overpass_timeout)].into(),
+            max_waits: l.max_waits,
+        }
+    }
+}
+
+/// How long a spent window stays closed when neither the server nor the
+/// configuration says: Mapillary's limits are per minute.
+pub const DEFAULT_WINDOW: Duration = Duration::from_secs(60);
 
 impl Default for ClientOptions {
     fn default() -> Self {
         ClientOptions {
-            user_agent: concat!(
-                "mapit/",
-                env!("CARGO_PKG_VERSION"),
-                " (+https://github.com/mapit-project/mapit)"
-            )
-            .to_owned(),
+            user_agent: USER_AGENT.to_owned(),
             concurrency: 8,
             rates: BTreeMap::new(),
             retry: RetryPolicy::default(),
             seed: 0,
             max_body: 1 << 30,
+            windows: BTreeMap::new(),
+            slot_status: BTreeMap::new(),
+            timeouts: BTreeMap::new(),
+            max_waits: 30,
         }
     }
 }
@@ -332,6 +423,10 @@ pub struct Client {
     options: ClientOptions,
     stop: Arc<AtomicBool>,
     fatal: Mutex<Option<HttpError>>,
+    /// Per service: until when its rate-limit window is closed.
+    closed_until: Vec<Mutex<Option<Instant>>>,
+    /// Per service: wall time it was closed, ms.
+    waited_ms: Vec<AtomicU64>,
 }
 
 /// A request method and body.
@@ -385,7 +480,21 @@ impl Client {
             options,
             stop,
             fatal: Mutex::new(None),
+            closed_until: Service::ALL.iter().map(|_| Mutex::new(None)).collect(),
+            waited_ms: Service::ALL.iter().map(|_| AtomicU64::new(0)).collect(),
         }
+    }
+
+    /// Wall time each service's rate-limit window was closed so far (only
+    /// services that were).
+    pub fn waited(&self) -> BTreeMap<Service, Duration> {
+        Service::ALL
+            .iter()
+            .filter_map(|&s| {
+                let ms = self.waited_ms[s.index()].load(Ordering::Relaxed);
+                (ms > 0).then(|| (s, Duration::from_millis(ms)))
+            })
+            .collect()
     }
 
     /// The first fatal error (a rejected token), which stopped the run.
@@ -441,24 +550,60 @@ impl Client {
     ) -> Result<Response, HttpError> {
         let policy = self.options.retry;
         let counters = &self.counters[service.index()];
-        let mut attempt = 0u32;
+        let timeout = self
+            .options
+            .timeouts
+            .get(&service)
+            .copied()
+            .unwrap_or(policy.timeout);
+        let (mut attempt, mut waits) = (0u32, 0u32);
         loop {
             attempt += 1;
             if self.stop.load(Ordering::Relaxed) {
                 return Err(HttpError::Stopped { url: url.into() });
             }
-            if !self.buckets[service.index()].acquire(&self.stop) {
+            if !self.wait_for_window(service) || !self.buckets[service.index()].acquire(&self.stop)
+            {
                 return Err(HttpError::Stopped { url: url.into() });
             }
             let outcome = {
                 let _slot = self.slots.acquire();
                 counters.requests.fetch_add(1, Ordering::Relaxed);
-                self.send(method, url, headers)
+                self.send(method, url, headers, timeout)
             };
             let (reason, retry_after) = match outcome {
                 Ok(resp) => match classify(&resp) {
                     Verdict::Accept => return Ok(resp),
                     Verdict::Retry(r) => (format!("HTTP {}: {r}", resp.status), resp.retry_after_s),
+                    Verdict::Wait(r) => {
+                        // A window is not an attempt; but a window that
+                        // never reopens must end too.
+                        attempt -= 1;
+                        waits += 1;
+                        if waits > self.options.max_waits {
+                            counters.failures.fetch_add(1, Ordering::Relaxed);
+                            return Err(HttpError::Exhausted {
+                                service: service.name(),
+                                url: url.into(),
+                                attempts: attempt + waits,
+                                reason: format!(
+                                    "HTTP {}: {r} (waited for {} windows)",
+                                    resp.status, self.options.max_waits
+                                ),
+                            });
+                        }
+                        counters.retries.fetch_add(1, Ordering::Relaxed);
+                        let d = self.window_delay(service, resp.retry_after_s);
+                        self.close_window(service, d);
+                        continue;
+                    }
+                    Verdict::Shrink(r) => {
+                        return Err(HttpError::TooLarge {
+                            service: service.name(),
+                            url: url.into(),
+                            reason: format!("HTTP {}: {r}", resp.status),
+                        })
+                    }
                     Verdict::Fatal(r) => {
                         counters.failures.fetch_add(1, Ordering::Relaxed);
                         let e = HttpError::Fatal {
@@ -510,6 +655,84 @@ impl Client {
         }
     }
 
+    /// How long `service` stays closed after a spent window: the server's
+    /// `Retry-After` in full; else the slot its status page names; else the
+    /// configured window.
+    fn window_delay(&self, service: Service, retry_after_s: Option<f64>) -> Duration {
+        if let Some(s) = retry_after_s {
+            return Duration::from_secs_f64(s);
+        }
+        let window = self
+            .options
+            .windows
+            .get(&service)
+            .copied()
+            .unwrap_or(DEFAULT_WINDOW);
+        let Some(status_url) = self.options.slot_status.get(&service) else {
+            return window;
+        };
+        // The status page is no query: it takes no slot, so it is asked
+        // without the rate limit, once, and any failure means "not named".
+        self.counters[service.index()]
+            .requests
+            .fetch_add(1, Ordering::Relaxed);
+        let named = self
+            .send(Method::Get, status_url, &[], self.options.retry.timeout)
+            .ok()
+            .filter(|r| r.status == 200)
+            .map(|r| mapit_osm::overpass::parse_status(&String::from_utf8_lossy(&r.body)));
+        match named {
+            Some(mapit_osm::overpass::SlotStatus::FreeNow) => self.options.retry.base_delay,
+            // A second more than named: the server's clock and ours round
+            // apart.
+            Some(mapit_osm::overpass::SlotStatus::FreeIn(s)) => {
+                Duration::from_secs(u64::from(s) + 1)
+            }
+            Some(mapit_osm::overpass::SlotStatus::Unknown) | None => window,
+        }
+    }
+
+    /// Closes `service` for `d` from now (never shortening a closure
+    /// already set), counting the wall time added.
+    fn close_window(&self, service: Service, d: Duration) {
+        let now = Instant::now();
+        let until = now + d;
+        let mut c = self.closed_until[service.index()]
+            .lock()
+            .unwrap_or_else(|p| p.into_inner());
+        let from = c.map_or(now, |t| t.max(now));
+        if until > from {
+            self.waited_ms[service.index()]
+                .fetch_add((until - from).as_millis() as u64, Ordering::Relaxed);
+            *c = Some(until);
+        }
+    }
+
+    /// Sleeps while `service`'s window is closed; false when stopped.
+    fn wait_for_window(&self, service: Service) -> bool {
+        loop {
+            if self.stop.load(Ordering::Relaxed) {
+                return false;
+            }
+            let until = *self.closed_until[service.index()]
+                .lock()
+                .unwrap_or_else(|p| p.into_inner());
+            match until {
+                Some(t) if t > Instant::now() => {
+                    std::thread::sleep((t - Instant::now()).min(Duration::from_millis(100)))
+                }
+                _ => return true,
+            }
+        }
+    }
+
+    /// Sleeps the backoff of the `attempt`-th retry (seeded jitter; stops
+    /// early when the run stops): for callers that ask again differently
+    /// (smaller) rather than the same request.
+    pub fn pause(&self, attempt: u32) {
+        self.sleep(self.backoff(attempt, None));
+    }
+
     /// Full jitter on an exponential ceiling, at least the server's
     /// `Retry-After` (capped by `max_delay`).
     fn backoff(&self, attempt: u32, retry_after_s: Option<f64>) -> Duration {
@@ -546,10 +769,16 @@ impl Client {
         method: Method<'_>,
         url: &str,
         headers: &[(String, String)],
+        timeout: Duration,
     ) -> Result<Response, TransportError> {
         let result = match method {
             Method::Get => {
-                let mut r = self.agent.get(url);
+                let mut r = self
+                    .agent
+                    .get(url)
+                    .config()
+                    .timeout_global(Some(timeout))
+                    .build();
                 for (k, v) in headers {
                     r = r.header(k.as_str(), v.as_str());
                 }
@@ -559,6 +788,9 @@ impl Client {
                 let mut r = self
                     .agent
                     .post(url)
+                    .config()
+                    .timeout_global(Some(timeout))
+                    .build()
                     .header("Content-Type", "application/x-www-form-urlencoded");
                 for (k, v) in headers {
                     r = r.header(k.as_str(), v.as_str());
@@ -609,18 +841,22 @@ impl TransportError {
 }
 
 /// The classifier for services that speak plain HTTP (Nominatim, Overpass,
-/// the CDN): 2xx is data, 408/425/429/5xx are retried, other statuses fail.
+/// the CDN): 2xx is data, 429 is a spent window, 408/425/5xx are retried,
+/// other statuses fail.
 pub fn classify_plain(r: &Response) -> Verdict {
     match r.status {
         200..=299 => Verdict::Accept,
-        408 | 425 | 429 | 500..=599 => Verdict::Retry(snippet(&r.body)),
+        429 => Verdict::Wait(snippet(&r.body)),
+        408 | 425 | 500..=599 => Verdict::Retry(snippet(&r.body)),
         _ => Verdict::Fail(snippet(&r.body)),
     }
 }
 
 /// The classifier for Mapillary (tiles and Graph): errors are read with
-/// [`mapit_mapillary::graph::classify_error`], so `"is_transient": true`,
-/// code 4, 429 and 5xx are retried and a bad token or a missing image is not.
+/// [`mapit_mapillary::graph::classify_error`], so code 4 and 429 wait for
+/// the window, `"is_transient": true`, query timeouts and 5xx are retried,
+/// and a bad token or a missing image is not. (A search that may ask for
+/// less turns query timeouts into [`Verdict::Shrink`] itself.)
 pub fn classify_mapillary(r: &Response) -> Verdict {
     let error_object = r.body.first() == Some(&b'{')
         && serde_json::from_slice::<serde_json::Value>(&r.body)
@@ -633,6 +869,8 @@ pub fn classify_mapillary(r: &Response) -> Verdict {
     let e = mapit_mapillary::graph::classify_error(r.status, &r.body);
     if e.kind == mapit_mapillary::graph::ErrorKind::InvalidToken {
         Verdict::Fatal(e.to_string())
+    } else if e.kind == mapit_mapillary::graph::ErrorKind::RateLimited {
+        Verdict::Wait(e.to_string())
     } else if e.is_retryable() {
         Verdict::Retry(e.to_string())
     } else {
@@ -686,6 +924,12 @@ mod tests {
         let transient = r#"{"error":{"message":"Application request limit reached","type":"MLYApiException","is_transient":true,"code":4}}"#;
         assert!(matches!(
             classify_mapillary(&r(429, transient)),
+            Verdict::Wait(_)
+        ));
+        assert!(matches!(classify_plain(&r(429, "")), Verdict::Wait(_)));
+        let timeout = r#"{"error":{"message":"Query Timeout","type":"MLYApiException","code":-2,"error_subcode":3404014,"is_transient":false}}"#;
+        assert!(matches!(
+            classify_mapillary(&r(400, timeout)),
             Verdict::Retry(_)
         ));
         let token = r#"{"error":{"message":"Invalid OAuth access token","type":"OAuthException","code":190}}"#;
@@ -701,6 +945,36 @@ mod tests {
             classify_mapillary(&r(200, r#"{"data":[]}"#)),
             Verdict::Accept
         );
+    }
+
+    #[test]
+    fn the_user_agent_names_the_project_and_its_contact() {
+        // Overpass answers 406 and Nominatim 403 to anonymous clients; the
+        // contact must be the one README publishes, not a placeholder.
+        let readme = std::fs::read_to_string(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../README.md"),
+        )
+        .unwrap();
+        let repo = env!("CARGO_PKG_REPOSITORY");
+        assert!(repo.starts_with("https://"), "{repo}");
+        assert!(readme.contains(repo), "README does not name {repo}");
+        assert!(USER_AGENT.starts_with("mapit/"), "{USER_AGENT}");
+        assert!(USER_AGENT.contains(repo), "{USER_AGENT}");
+        assert_eq!(ClientOptions::default().user_agent, USER_AGENT);
+    }
+
+    #[test]
+    fn overpass_gets_a_deadline_past_its_own_timeout() {
+        let c = mapit_config::Config::new(vec![]);
+        let o = ClientOptions::for_job(&c, 1.0);
+        let t = o.timeouts[&Service::Overpass];
+        assert!(t > Duration::from_secs(mapit_osm::overpass::QUERY_TIMEOUT_S.into()));
+        assert!(o.slot_status[&Service::Overpass].ends_with("/api/status"));
+        assert_eq!(o.windows[&Service::Overpass], Duration::from_secs(30));
+        assert_eq!(o.windows[&Service::Graph], Duration::from_secs(60));
+        // A shard of four takes a quarter of the job's rates.
+        let shard = ClientOptions::for_job(&c, 4.0);
+        assert_eq!(shard.rates[&Service::Graph] * 4.0, o.rates[&Service::Graph]);
     }
 
     #[test]

@@ -41,6 +41,7 @@
 /// and validating one links none of the engine's network or storage code.
 pub use mapit_config as config;
 pub use mapit_fsio as fsio;
+mod budget;
 pub mod http;
 pub mod shard;
 pub mod stages;
@@ -101,6 +102,10 @@ pub enum EngineError {
     /// finalize step with shards missing or incomplete (all named).
     #[error("{0}")]
     Shards(String),
+    /// A daily budget is spent: the run stopped cleanly and resumes on a
+    /// later day (the message says when).
+    #[error("{0}")]
+    Budget(String),
 }
 
 impl EngineError {
@@ -110,6 +115,7 @@ impl EngineError {
             self,
             EngineError::Aborted
                 | EngineError::Shards(_)
+                | EngineError::Budget(_)
                 | EngineError::NoToken(_)
                 | EngineError::Config(_)
                 | EngineError::Http(HttpError::Fatal { .. } | HttpError::Stopped { .. })
@@ -189,6 +195,9 @@ pub struct PlaceReport {
     pub kept_pairs: usize,
     /// Entries in `failed.jsonl`.
     pub failed: usize,
+    /// Of those, the ones that failed for a transient reason: the next
+    /// run asks for them again.
+    pub to_retry: usize,
     /// One line per stage run.
     pub summaries: Vec<String>,
     /// Why the place stopped early, if it did.
@@ -202,6 +211,9 @@ pub struct RunReport {
     pub places: Vec<PlaceReport>,
     /// Requests this run made, per service.
     pub requests: BTreeMap<Service, ServiceCounts>,
+    /// Wall time each service's rate-limit window kept this run waiting
+    /// (only services that did).
+    pub waited: BTreeMap<Service, Duration>,
 }
 
 impl RunReport {
@@ -226,6 +238,29 @@ impl RunReport {
         self.places
             .iter()
             .all(|p| p.error.is_none() && p.failed == 0)
+    }
+
+    /// What the run waited for, e.g. `waited 31 s for Overpass slots, 60 s
+    /// for Graph rate-limit windows`; `None` when it never waited.
+    pub fn wait_line(&self) -> Option<String> {
+        let parts: Vec<String> = self
+            .waited
+            .iter()
+            .map(|(s, d)| {
+                let what = match s {
+                    Service::Overpass => "Overpass slots".to_owned(),
+                    s => format!("{} rate-limit windows", s.name()),
+                };
+                format!("{:.0} s for {what}", d.as_secs_f64())
+            })
+            .collect();
+        (!parts.is_empty()).then(|| format!("waited {}", parts.join(", ")))
+    }
+
+    /// Items that failed for a transient reason, all places: the next run
+    /// asks for them again.
+    pub fn to_retry(&self) -> usize {
+        self.places.iter().map(|p| p.to_retry).sum()
     }
 
     /// The one-line request summary printed at the end of every run.
@@ -281,6 +316,8 @@ pub(crate) struct Ctx<'a> {
     /// Set once the coverage tiles refused the header and took the token
     /// in `?access_token=`: every later tile request of the run uses that.
     pub(crate) tile_query: &'a AtomicBool,
+    /// Today's coverage tiles left to this run.
+    pub(crate) tiles: &'a budget::TileBudget,
     writes: &'a AtomicU64,
     abort_after: Option<u64>,
     out: &'a Path,
@@ -463,27 +500,19 @@ impl Engine {
             Mode::Shard(s) => f64::from(s.count),
             _ => 1.0,
         };
-        let client_options = http::ClientOptions {
-            user_agent: self
-                .config
-                .user_agent
-                .clone()
-                .unwrap_or_else(|| http::ClientOptions::default().user_agent),
-            concurrency: l.concurrency,
-            rates: l.rates.iter().map(|(s, r)| (*s, r / share)).collect(),
-            retry: http::RetryPolicy {
-                max_attempts: l.max_attempts,
-                base_delay: Duration::from_millis(l.backoff_base_ms),
-                max_delay: Duration::from_millis(l.backoff_max_ms),
-                timeout: Duration::from_secs_f64(l.timeout_s),
-            },
-            seed: l.seed,
-            max_body: 1 << 30,
-        };
+        let client_options = http::ClientOptions::for_job(&self.config, share);
+        if let Mode::Shard(spec) = options.mode {
+            refuse_parallel_public_overpass(&self.config, spec, &options.stages)?;
+        }
         let client = Arc::new(http::Client::new(client_options, self.stop.clone()));
         let redactor = http::Redactor::new(self.token.iter().map(|t| t.expose().to_owned()));
         let writes = AtomicU64::new(0);
         let tile_query = AtomicBool::new(false);
+        let tiles = budget::TileBudget::open(
+            (l.tiles_per_day as f64 / share).floor() as u64,
+            budget::state_dir(l.state_dir.as_deref()).as_deref(),
+            self.token.as_ref().map(Token::expose),
+        );
         let ctx = Ctx {
             config: &self.config,
             token: self.token.as_ref(),
@@ -492,6 +521,7 @@ impl Engine {
             redactor: &redactor,
             stop: &self.stop,
             tile_query: &tile_query,
+            tiles: &tiles,
             writes: &writes,
             abort_after: options.abort_after_writes,
             out: &self.out,
@@ -580,6 +610,7 @@ impl Engine {
             let report = RunReport {
                 places: runs.into_iter().map(|r| r.report).collect(),
                 requests: client.counts(),
+                waited: client.waited(),
             };
             return Ok(report);
         }
@@ -682,6 +713,7 @@ impl Engine {
             let report = RunReport {
                 places: runs.into_iter().map(|r| r.report).collect(),
                 requests: client.counts(),
+                waited: client.waited(),
             };
             let mine: Vec<String> = owner
                 .iter()
@@ -734,6 +766,7 @@ impl Engine {
         let report = RunReport {
             places: runs.into_iter().map(|r| r.report).collect(),
             requests,
+            waited: client.waited(),
         };
         if mode == Mode::Finalize {
             let requests: BTreeMap<&str, ServiceCounts> = report
@@ -973,6 +1006,26 @@ impl Drop for RequestLog {
 
 /// An error whose text cannot hold the token (it is rebuilt as a
 /// [`EngineError::Place`]-like message where it did).
+/// The public Overpass instances' operators ask for no parallel workers,
+/// and N shards are N clients at once: a sharded job's BEV stage must use
+/// an Overpass of its own.
+fn refuse_parallel_public_overpass(
+    config: &Config,
+    spec: ShardSpec,
+    stages: &[Stage],
+) -> Result<(), EngineError> {
+    let url = &config.services.overpass;
+    let uses_overpass =
+        stages.contains(&Stage::Bev) && !config.disabled_stages.contains(&Stage::Bev);
+    if spec.count > 1 && uses_overpass && mapit_osm::overpass::is_public_instance(url) {
+        return Err(EngineError::Shards(format!(
+            "shard {spec}: {} shards would query the public Overpass instance {url} at once, and its operators ask clients not to run parallel workers against it. Point the config's overpass_url at an Overpass of your own (one loaded from a planet or Geofabrik extract takes the job's tile queries in minutes; docs/scale.md), or run the job unsharded",
+            spec.count
+        )));
+    }
+    Ok(())
+}
+
 fn redact_error(e: EngineError, r: &http::Redactor) -> EngineError {
     let text = e.to_string();
     let clean = r.apply(&text);

@@ -159,6 +159,15 @@ impl PlaceDir {
         Ok(out)
     }
 
+    /// Items of every stage that failed for a transient reason.
+    pub(crate) fn transient_failures(&self) -> Result<usize, EngineError> {
+        let mut n = 0;
+        for stage in Stage::ALL {
+            n += self.failures(stage)?.iter().filter(|f| f.transient).count();
+        }
+        Ok(n)
+    }
+
     /// Ids that failed permanently at `stage`.
     pub(crate) fn permanent_failures(&self, stage: Stage) -> Result<Vec<String>, EngineError> {
         Ok(self

@@ -233,6 +233,7 @@ fn transient_faults_at_every_stage_are_survived() {
     s.inject(Service::Overpass, Fault::ServerError, 1);
     let mut c = config(&s);
     c.limits.timeout_s = 1.0;
+    c.limits.overpass_timeout_s = 1.0;
     let out = out_dir("faults");
     let capture = Capture::default();
     let report = engine(&c, &out)
@@ -381,6 +382,7 @@ fn coverage_tiles_work_with_whichever_token_form_the_server_takes() {
         s.set_modes(Modes {
             tile_auth: mode,
             ranges: true,
+            ..Modes::default()
         });
         let c = config(&s);
         let out = out_dir(&format!("tileauth-{name}"));

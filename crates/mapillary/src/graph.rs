@@ -412,6 +412,12 @@ pub enum ErrorKind {
     /// Forbidden (HTTP 403), e.g. an expired signed thumbnail URL: refresh
     /// the URL through the Graph API rather than retrying it.
     Forbidden,
+    /// The server gave up on the query ("Query Timeout", code -2, subcode
+    /// 3404014, sent with HTTP 400 and `is_transient: false`): the request
+    /// was fine but too costly *this time*. The same query often succeeds
+    /// when asked again, and a smaller one (a search over a smaller box)
+    /// nearly always does. Never a reason to drop what was asked for.
+    QueryTimeout,
     /// Any other client-side error (4xx).
     BadRequest,
     /// A 2xx answer whose body is not what the endpoint returns.
@@ -444,9 +450,10 @@ impl ApiError {
     /// Whether to retry.
     pub fn class(&self) -> ErrorClass {
         match self.kind {
-            ErrorKind::RateLimited | ErrorKind::Transient | ErrorKind::Server => {
-                ErrorClass::Retryable
-            }
+            ErrorKind::RateLimited
+            | ErrorKind::Transient
+            | ErrorKind::Server
+            | ErrorKind::QueryTimeout => ErrorClass::Retryable,
             _ => ErrorClass::Permanent,
         }
     }
@@ -462,8 +469,11 @@ impl ApiError {
 ///
 /// Order of precedence: a token error is permanent whatever the status (a
 /// bad token must never be retried); then `is_transient: true`, code 4 and
-/// HTTP 429 are retryable; then HTTP 5xx is retryable; then code 100 / HTTP
-/// 404 is a missing object; then 403; any other status is a bad request.
+/// HTTP 429 are retryable; then a query timeout (whatever the status and
+/// `is_transient` say, see [`ErrorKind::QueryTimeout`]); then HTTP 5xx is
+/// retryable; then code 100 / HTTP 404 is a missing object; then 403; any
+/// other status is a bad request. The HTTP status alone never decides: the
+/// Graph API sends its timeouts as 400.
 pub fn classify_error(status: u16, body: &[u8]) -> ApiError {
     let json: Option<Json> = serde_json::from_slice(body).ok();
     let err = json
@@ -497,6 +507,8 @@ pub fn classify_error(status: u16, body: &[u8]) -> ApiError {
         ErrorKind::RateLimited
     } else if is_transient == Some(true) {
         ErrorKind::Transient
+    } else if is_query_timeout(code, i("error_subcode"), &message) {
+        ErrorKind::QueryTimeout
     } else if code == Some(190) || error_type.as_deref() == Some("OAuthException") || status == 401
     {
         ErrorKind::InvalidToken
@@ -519,6 +531,22 @@ pub fn classify_error(status: u16, body: &[u8]) -> ApiError {
         is_transient,
         fbtrace_id: s("fbtrace_id"),
     }
+}
+
+/// Subcode of the Graph API's "Query Timeout" (code -2).
+const QUERY_TIMEOUT_SUBCODE: i64 = 3404014;
+
+/// Whether an error reports that the server ran out of time for the
+/// query: the documented-by-example code/subcode pair, or the wordings
+/// seen without them ("Query Timeout", "The query timed out, please retry
+/// the query").
+fn is_query_timeout(code: Option<i64>, subcode: Option<i64>, message: &str) -> bool {
+    if subcode == Some(QUERY_TIMEOUT_SUBCODE) {
+        return true;
+    }
+    let m = message.to_ascii_lowercase();
+    let worded = m.contains("query timeout") || m.contains("query timed out");
+    worded && code.is_none_or(|c| c == -2 || c == 1 || c == 2)
 }
 
 fn malformed(status: u16, message: String) -> ApiError {
@@ -737,6 +765,30 @@ mod tests {
                 ..
             }
         ));
+    }
+
+    #[test]
+    fn query_timeouts_are_not_bad_requests() {
+        // As the Graph API answers a search over a dense box: HTTP 400,
+        // `is_transient: false`, and still worth asking again (or smaller).
+        let body = br#"{"error":{"message":"Query Timeout","type":"MLYApiException","code":-2,"error_subcode":3404014,"is_transient":false,"error_user_title":"Query Timeout","error_user_msg":"","fbtrace_id":"AbCdEf"}}"#;
+        let e = classify_error(400, body);
+        assert_eq!(e.kind, ErrorKind::QueryTimeout);
+        assert!(e.is_retryable());
+        assert_eq!(e.error_subcode, Some(3404014));
+        // The other wording seen, without a subcode.
+        let worded = br#"{"error":{"message":"The query timed out, please retry the query","type":"MLYApiException","code":-2}}"#;
+        assert_eq!(classify_error(400, worded).kind, ErrorKind::QueryTimeout);
+        // A plain bad request stays permanent.
+        let bad = br#"{"error":{"message":"Invalid parameter","type":"MLYApiException","code":100,"error_subcode":2}}"#;
+        assert_eq!(classify_error(400, bad).kind, ErrorKind::NotFound);
+        let other =
+            br#"{"error":{"message":"Unsupported field","type":"MLYApiException","code":2500}}"#;
+        assert_eq!(classify_error(400, other).kind, ErrorKind::BadRequest);
+        // A rate limit is still a rate limit, and a bad token still fatal.
+        let limit =
+            br#"{"error":{"message":"Query timeout; Application request limit reached","code":4}}"#;
+        assert_eq!(classify_error(400, limit).kind, ErrorKind::RateLimited);
     }
 
     #[test]

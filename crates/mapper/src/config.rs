@@ -92,6 +92,17 @@ pub enum Need {
 
 const BB: &str = "image_encoder.backbone_model.";
 
+/// Tensors of the confidence head an older MIA decoder had and the current
+/// one does not (names without `model.`): MIA's released checkpoint still
+/// holds them, and MIA loads it with `strict=False`. They are dropped
+/// without a warning; any other tensor the architecture does not read is
+/// dropped with one.
+pub const LEGACY_TENSORS: [&str; 3] = [
+    "decoder.confidence_head.0.weight",
+    "decoder.confidence_head.3.weight",
+    "decoder.confidence_head.3.bias",
+];
+
 impl MapperConfig {
     /// The released model: DINOv2 ViT-B/14 with 4 registers.
     pub fn vit_b14() -> Self {

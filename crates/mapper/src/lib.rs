@@ -7,7 +7,9 @@
 //! 1. [`Weights`] loads a PyTorch Lightning checkpoint (a torch ZIP archive
 //!    read by [`mapit_core::zip`] and [`pickle`]) or a [`safetensors`] file, and checks
 //!    every tensor against the [`MapperConfig`] derived from the shapes
-//!    (ViT-B/14, ViT-S/14, or a reduced test model). [`convert`] turns a
+//!    (ViT-B/14, ViT-S/14, or a reduced test model), and a checkpoint's
+//!    `hyper_parameters` against it and the preprocessing ([`hparams`]);
+//!    tensors the architecture does not read are dropped. [`convert`] turns a
 //!    checkpoint into safetensors; [`RangedCheckpoint`] reads one by byte
 //!    ranges, fetching the state_dict and not the optimizer state.
 //! 2. [`preprocess()`] takes a decoded RGB8 photo, its PINHOLE [`Camera`] and
@@ -42,6 +44,7 @@ pub mod config;
 pub mod cpu;
 pub mod decoder;
 pub mod dtype;
+pub mod hparams;
 pub mod ops;
 pub mod pickle;
 pub mod preprocess;
@@ -54,8 +57,9 @@ pub mod weights;
 #[cfg(feature = "wgpu")]
 #[path = "gpu/mod.rs"]
 pub mod wgpu;
-pub use config::{BevConfig, DecoderConfig, MapperConfig, VitConfig};
+pub use config::{BevConfig, DecoderConfig, MapperConfig, VitConfig, LEGACY_TENSORS};
 pub use cpu::{CpuBackend, ForwardError, Prediction, Stage};
+pub use hparams::{Disagreement, HyperParameterMismatch, HyperParameters};
 pub use preprocess::{
     preprocess, Camera, Gravity, ModelCamera, PreprocessError, PreprocessOptions, Preprocessed,
 };

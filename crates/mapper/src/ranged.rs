@@ -5,7 +5,11 @@
 //! ZIP archive. A reader that has only the file's URL needs neither that
 //! state nor a copy of the whole file: it needs the end of the archive (the
 //! central directory), `data.pkl`, and the storages the state_dict points
-//! to. [`RangedCheckpoint`] says which byte ranges to fetch, in three
+//! to — and of those only the storages of tensors the architecture reads:
+//! MIA's old confidence head ([`crate::config::LEGACY_TENSORS`]) and any
+//! other unused tensor are never fetched, and a checkpoint whose
+//! `hyper_parameters` disagree with mapit fails before its storages are.
+//! [`RangedCheckpoint`] says which byte ranges to fetch, in three
 //! rounds, and builds the [`Weights`] from what it is given. It does no I/O:
 //! the CLI fetches the ranges with HTTP `Range` requests, the browser app
 //! with `fetch`, and a test from a byte slice.
@@ -23,7 +27,7 @@ use std::rc::Rc;
 use mapit_core::zip::{self, Directory, EntryInfo, Tail};
 
 use crate::pickle::TensorRef;
-use crate::weights::{find_pickle, from_refs, state_dict_refs, Weights, WeightsError};
+use crate::weights::{find_pickle, from_refs, state_dict_refs, Used, Weights, WeightsError};
 
 /// How much of the end of the file the first request asks for: the end
 /// records and, for small archives, the whole central directory.
@@ -60,7 +64,9 @@ pub struct RangedCheckpoint {
     /// it) with its extent in the file: local header to the next entry.
     entries: HashMap<String, (EntryInfo, Range<u64>)>,
     prefix: String,
-    refs: Vec<(String, Rc<TensorRef>)>,
+    /// The state_dict's views that the architecture reads (known after
+    /// `data.pkl` is in).
+    used: Option<Used<Rc<TensorRef>>>,
     /// The storage keys the state_dict references, sorted, once each.
     keys: Vec<String>,
     state_dict_bytes: u64,
@@ -83,7 +89,7 @@ impl RangedCheckpoint {
             tail_start: file_len,
             entries: HashMap::new(),
             prefix: String::new(),
-            refs: Vec::new(),
+            used: None,
             keys: Vec::new(),
             state_dict_bytes: 0,
             fetched: BTreeMap::new(),
@@ -192,7 +198,11 @@ impl RangedCheckpoint {
             ));
         }
         let storages = std::mem::take(&mut self.storages);
-        from_refs(std::mem::take(&mut self.refs), |key| {
+        let used = self
+            .used
+            .take()
+            .ok_or_else(|| WeightsError::Ranged("the checkpoint's data.pkl was not read".into()))?;
+        from_refs(used, |key| {
             storages
                 .get(key)
                 .map(|b| Cow::Borrowed(b.as_slice()))
@@ -260,11 +270,11 @@ impl RangedCheckpoint {
     fn after_pickle(&mut self) -> Result<(), WeightsError> {
         let (_, span) = self.fetched.pop_first().expect("one range fetched");
         let (pkl, _) = self.entry(&format!("{}data.pkl", self.prefix))?;
-        self.refs = state_dict_refs(&zip::entry_bytes(pkl, &span)?)?;
-        let mut keys: Vec<String> = self
-            .refs
-            .iter()
-            .map(|(_, r)| r.storage.key.clone())
+        let used = Used::of_checkpoint(state_dict_refs(&zip::entry_bytes(pkl, &span)?)?)?;
+        let mut keys: Vec<String> = used
+            .tensors
+            .values()
+            .map(|r| r.storage.key.clone())
             .collect();
         keys.sort();
         keys.dedup();
@@ -272,8 +282,8 @@ impl RangedCheckpoint {
         for key in &keys {
             let name = self.storage_entry(key);
             let Ok((_, span)) = self.entry(&name) else {
-                let tensor = self
-                    .refs
+                let tensor = used
+                    .tensors
                     .iter()
                     .find(|(_, r)| r.storage.key == *key)
                     .map_or(String::new(), |(n, _)| n.clone());
@@ -286,6 +296,7 @@ impl RangedCheckpoint {
         }
         self.state_dict_bytes = spans.iter().map(|s| s.end - s.start).sum();
         self.keys = keys;
+        self.used = Some(used);
         spans.sort_by_key(|s| s.start);
         self.wanted = coalesce(&spans);
         self.round = if self.wanted.is_empty() {

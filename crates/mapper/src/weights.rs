@@ -5,16 +5,23 @@
 //! end up as [`Weights`]: `f32` tensors keyed by their state-dict name without
 //! the `model.` prefix, checked against the tensor list that the derived
 //! [`MapperConfig`] needs, because MIA itself loads with `strict=False` and
-//! would silently run a model with missing pieces.
+//! would silently run a model with missing pieces. Tensors the architecture
+//! does not read are no error (MIA's released checkpoint holds an old
+//! confidence head, [`LEGACY_TENSORS`]): they are dropped before their
+//! bytes are read, the legacy ones silently, any other named in
+//! [`Weights::ignored`] for the caller to warn about. A checkpoint's
+//! `hyper_parameters` are checked too ([`crate::hparams`]).
 
 use std::borrow::Cow;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashSet};
 use std::fmt;
 use std::rc::Rc;
 
-use crate::config::{MapperConfig, Need};
+use crate::config::{MapperConfig, Need, LEGACY_TENSORS};
 use crate::dtype;
+use crate::hparams::{HyperParameterMismatch, HyperParameters};
 use crate::pickle::{self, PickleError, StorageDtype, TensorRef};
+use crate::preprocess::PreprocessOptions;
 use crate::safetensors::{self, SafetensorsError, StoreAs};
 use crate::tensor::Tensor;
 use mapit_core::zip::{ZipArchive, ZipError};
@@ -30,20 +37,19 @@ pub struct Misshapen {
     pub found: Vec<usize>,
 }
 
-/// Every way a weights file disagrees with the architecture.
+/// Every way a weights file disagrees with the architecture (tensors it
+/// does not read are not among them: see [`Weights::ignored`]).
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Mismatch {
     /// Required tensors that are absent.
     pub missing: Vec<String>,
-    /// Tensors the architecture has no use for.
-    pub unexpected: Vec<String>,
     /// Tensors with the wrong shape.
     pub misshapen: Vec<Misshapen>,
 }
 
 impl Mismatch {
     fn is_empty(&self) -> bool {
-        self.missing.is_empty() && self.unexpected.is_empty() && self.misshapen.is_empty()
+        self.missing.is_empty() && self.misshapen.is_empty()
     }
 }
 
@@ -51,16 +57,12 @@ impl fmt::Display for Mismatch {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "weights do not match the Mapper architecture ({} missing, {} unexpected, {} misshapen)",
+            "weights do not match the Mapper architecture ({} missing, {} misshapen)",
             self.missing.len(),
-            self.unexpected.len(),
             self.misshapen.len()
         )?;
         for m in &self.missing {
             write!(f, "\n  missing: {m}")?;
-        }
-        for u in &self.unexpected {
-            write!(f, "\n  unexpected: {u}")?;
         }
         for m in &self.misshapen {
             write!(
@@ -108,6 +110,10 @@ pub enum WeightsError {
     /// Names or shapes disagree with the architecture.
     #[error("{0}")]
     Mismatch(Box<Mismatch>),
+    /// The checkpoint's `hyper_parameters` disagree with the architecture
+    /// or the preprocessing mapit runs.
+    #[error("{0}")]
+    HyperParameters(HyperParameterMismatch),
     /// A ranged read went wrong: a range not asked for, or answered with
     /// another length.
     #[error("ranged read: {0}")]
@@ -119,6 +125,7 @@ pub enum WeightsError {
 pub struct Weights {
     config: MapperConfig,
     tensors: BTreeMap<String, Tensor>,
+    ignored: Vec<String>,
 }
 
 impl Weights {
@@ -144,24 +151,31 @@ impl Weights {
     pub fn from_checkpoint(data: &[u8]) -> Result<Self, WeightsError> {
         let zip = ZipArchive::parse(data)?;
         let (pkl, prefix) = find_pickle(zip.names().iter().map(String::as_str))?;
-        let refs = state_dict_refs(&zip.read(&pkl)?)?;
-        from_refs(refs, |key| {
+        let used = Used::of_checkpoint(state_dict_refs(&zip.read(&pkl)?)?)?;
+        from_refs(used, |key| {
             zip.read(&format!("{prefix}data/{key}"))
                 .map_err(|e| e.to_string())
         })
     }
 
-    /// Validates named tensors (with or without the `model.` prefix).
+    /// Validates named tensors (with or without the `model.` prefix);
+    /// those the architecture does not read are dropped.
     pub fn from_tensors(tensors: BTreeMap<String, Tensor>) -> Result<Self, WeightsError> {
-        let tensors: BTreeMap<String, Tensor> = tensors
-            .into_iter()
-            .map(|(k, v)| (k.strip_prefix("model.").map(str::to_string).unwrap_or(k), v))
-            .collect();
-        let shapes: BTreeMap<String, Vec<usize>> = tensors
+        let used = Used::sort_out(tensors, |t| t.shape().to_vec());
+        Self::validate(used.config, used.tensors, used.ignored)
+    }
+
+    /// Checks the tensors the architecture reads (names without `model.`)
+    /// against the shapes `config` needs.
+    fn validate(
+        config: MapperConfig,
+        tensors: BTreeMap<String, Tensor>,
+        ignored: Vec<String>,
+    ) -> Result<Self, WeightsError> {
+        let shapes: BTreeMap<&str, &[usize]> = tensors
             .iter()
-            .map(|(k, v)| (k.clone(), v.shape().to_vec()))
+            .map(|(k, v)| (k.as_str(), v.shape()))
             .collect();
-        let config = MapperConfig::from_shapes(&shapes);
         let expected = config.expected_tensors();
         let mut mismatch = Mismatch::default();
         let known: BTreeMap<&str, (&[usize], Need)> = expected
@@ -169,23 +183,18 @@ impl Weights {
             .map(|(n, s, need)| (n.as_str(), (s.as_slice(), *need)))
             .collect();
         for (name, shape, need) in &expected {
-            match shapes.get(name) {
+            match shapes.get(name.as_str()) {
                 None if *need == Need::Required => mismatch.missing.push(name.clone()),
                 Some(found) if found != shape => mismatch.misshapen.push(Misshapen {
                     name: name.clone(),
                     expected: shape.clone(),
-                    found: found.clone(),
+                    found: found.to_vec(),
                 }),
                 _ => {}
             }
         }
         mismatch.missing.sort();
         mismatch.misshapen.sort_by(|a, b| a.name.cmp(&b.name));
-        mismatch.unexpected = shapes
-            .keys()
-            .filter(|k| !known.contains_key(k.as_str()))
-            .cloned()
-            .collect();
         if !mismatch.is_empty() {
             return Err(WeightsError::Mismatch(Box::new(mismatch)));
         }
@@ -199,7 +208,33 @@ impl Weights {
                     .is_some_and(|(_, n)| *n == Need::Required)
             })
             .collect();
-        Ok(Self { config, tensors })
+        Ok(Self {
+            config,
+            tensors,
+            ignored,
+        })
+    }
+
+    /// Tensors of the file that the architecture does not read and that
+    /// are not [`LEGACY_TENSORS`], sorted (names without `model.`): dropped,
+    /// for the caller to warn about.
+    pub fn ignored(&self) -> &[String] {
+        &self.ignored
+    }
+
+    /// The one warning about [`ignored`](Self::ignored) tensors, naming
+    /// them (`None` when there are none), for the CLI's stderr and the
+    /// page's model note alike.
+    pub fn ignored_warning(&self) -> Option<String> {
+        let n = self.ignored.len();
+        (n > 0).then(|| {
+            format!(
+                "{n} tensor{} that the Mapper architecture does not use {} ignored: {}",
+                if n == 1 { "" } else { "s" },
+                if n == 1 { "was" } else { "were" },
+                self.ignored.join(", ")
+            )
+        })
     }
 
     /// The configuration derived from the tensor shapes.
@@ -241,26 +276,94 @@ pub(crate) fn find_pickle<'a>(
     Ok((pkl.to_string(), prefix))
 }
 
-/// The state_dict's tensor views in `data.pkl`; the rest of the pickle is
-/// let go (the views hold no containers).
-pub(crate) fn state_dict_refs(pkl: &[u8]) -> Result<Vec<(String, Rc<TensorRef>)>, WeightsError> {
+/// What `data.pkl` holds that matters: the state_dict's tensor views and
+/// the settings of `hyper_parameters`.
+pub(crate) struct Pickled {
+    refs: Vec<(String, Rc<TensorRef>)>,
+    hparams: HyperParameters,
+}
+
+/// Reads `data.pkl`; the rest of the pickle is let go (the views hold no
+/// containers).
+pub(crate) fn state_dict_refs(pkl: &[u8]) -> Result<Pickled, WeightsError> {
     let root = pickle::load(pkl)?;
     let refs = pickle::state_dict_tensors(&root);
+    let hparams = HyperParameters::from_checkpoint(&root);
     pickle::unlink(&root);
     match refs {
-        Some(r) if !r.is_empty() => Ok(r),
+        Some(refs) if !refs.is_empty() => Ok(Pickled { refs, hparams }),
         _ => Err(WeightsError::NoStateDict),
+    }
+}
+
+/// A file's tensors (or views of them) sorted out by the architecture their
+/// shapes describe: those it reads, by name without `model.`, and the names
+/// of those it drops and a caller should warn about.
+#[derive(Debug)]
+pub(crate) struct Used<T> {
+    pub(crate) config: MapperConfig,
+    pub(crate) tensors: BTreeMap<String, T>,
+    pub(crate) ignored: Vec<String>,
+}
+
+impl<T> Used<T> {
+    fn sort_out(
+        items: impl IntoIterator<Item = (String, T)>,
+        shape: impl Fn(&T) -> Vec<usize>,
+    ) -> Self {
+        let items: BTreeMap<String, T> = items
+            .into_iter()
+            .map(|(k, v)| (k.strip_prefix("model.").map(str::to_string).unwrap_or(k), v))
+            .collect();
+        let shapes = items.iter().map(|(k, v)| (k.clone(), shape(v))).collect();
+        let config = MapperConfig::from_shapes(&shapes);
+        let known: HashSet<String> = config
+            .expected_tensors()
+            .into_iter()
+            .map(|(name, _, _)| name)
+            .collect();
+        let (tensors, unused): (BTreeMap<_, _>, BTreeMap<_, _>) =
+            items.into_iter().partition(|(k, _)| known.contains(k));
+        let ignored = unused
+            .into_keys()
+            .filter(|k| !LEGACY_TENSORS.contains(&k.as_str()))
+            .collect();
+        Self {
+            config,
+            tensors,
+            ignored,
+        }
+    }
+}
+
+impl Used<Rc<TensorRef>> {
+    /// The views of a checkpoint's state_dict that the architecture reads,
+    /// once its `hyper_parameters` are found to agree with that
+    /// architecture and with the preprocessing mapit runs
+    /// ([`PreprocessOptions::default`]).
+    pub(crate) fn of_checkpoint(pickled: Pickled) -> Result<Self, WeightsError> {
+        let used = Self::sort_out(pickled.refs, |r| {
+            r.shape
+                .iter()
+                .map(|&d| usize::try_from(d).unwrap_or(usize::MAX))
+                .collect()
+        });
+        pickled
+            .hparams
+            .check(&used.config, &PreprocessOptions::default())
+            .map_err(WeightsError::HyperParameters)?;
+        Ok(used)
     }
 }
 
 /// Validated weights from the state_dict's views, each storage's bytes
 /// from `storage(key)` (an error there names the tensor).
 pub(crate) fn from_refs<'b>(
-    refs: Vec<(String, Rc<TensorRef>)>,
+    used: Used<Rc<TensorRef>>,
     mut storage: impl FnMut(&str) -> Result<Cow<'b, [u8]>, String>,
 ) -> Result<Weights, WeightsError> {
     let mut tensors = BTreeMap::new();
-    for (name, r) in refs {
+    for (name, r) in used.tensors {
         let t = storage(&r.storage.key)
             .and_then(|bytes| materialize(&r, &bytes))
             .map_err(|reason| WeightsError::Storage {
@@ -269,7 +372,7 @@ pub(crate) fn from_refs<'b>(
             })?;
         tensors.insert(name, t);
     }
-    Weights::from_tensors(tensors)
+    Weights::validate(used.config, tensors, used.ignored)
 }
 
 /// Converts a checkpoint (or safetensors) to validated safetensors bytes:

@@ -172,7 +172,6 @@ fn partial_or_misshapen_weights_are_listed() {
             "image_encoder.backbone_model.blocks.1.mlp.fc2.bias"
         ]
     );
-    assert_eq!(m.unexpected, ["decoder.extra.weight"]);
     assert_eq!(m.misshapen.len(), 1);
     assert_eq!(m.misshapen[0].expected, [16, 16, 3, 3]);
     let text = err.to_string();
@@ -195,6 +194,22 @@ fn partial_or_misshapen_weights_are_listed() {
         Weights::from_bytes(b"hello"),
         Err(WeightsError::UnknownFormat)
     ));
+}
+
+/// Tensors the architecture does not read are dropped: MIA's legacy
+/// confidence head silently, anything else named in `ignored`.
+#[test]
+fn unused_tensors_are_dropped_and_named() {
+    let w = Weights::from_bytes(&read("weights.safetensors")).unwrap();
+    assert!(w.ignored().is_empty());
+    let mut tensors = w.tensors().clone();
+    for name in mapit_mapper::LEGACY_TENSORS {
+        tensors.insert(format!("model.{name}"), Tensor::zeros(vec![1]));
+    }
+    tensors.insert("decoder.extra.weight".into(), Tensor::zeros(vec![2]));
+    let loaded = Weights::from_tensors(tensors).unwrap();
+    assert_eq!(loaded.ignored(), ["decoder.extra.weight"]);
+    assert_eq!(loaded.tensors(), w.tensors());
 }
 
 /// Corrupting bytes of the pickle and ZIP records yields errors or a model,
@@ -240,7 +255,6 @@ fn protocol4_partial_checkpoint_is_listed() {
         .contains(&"image_encoder.backbone_model.cls_token".to_string()));
     // 276 tensors, less the 2 present and the 16 optional ones.
     assert_eq!(m.missing.len(), 258);
-    assert!(m.unexpected.is_empty());
     assert_eq!(m.misshapen.len(), 1);
     assert_eq!(m.misshapen[0].name, "scale_classifier.weight");
     assert_eq!(

@@ -6,9 +6,7 @@
 
 mod common;
 
-use std::ops::Range;
-
-use common::read;
+use common::{assert_same, read, read_ranged};
 use mapit_mapper::ranged::{FIRST_TAIL_BYTES, MAX_RANGE_BYTES};
 use mapit_mapper::{RangedCheckpoint, Weights};
 
@@ -29,41 +27,6 @@ fn budget() -> Budget {
         data_pkl_bytes: n("data_pkl_bytes"),
         state_dict_storage_bytes: n("state_dict_storage_bytes"),
         optimizer_storage_bytes: n("optimizer_storage_bytes"),
-    }
-}
-
-/// Drives the reader from `file`, as a server that honours every range
-/// would; returns the weights and the ranges asked for, in order.
-fn read_ranged(file: &[u8]) -> (Weights, Vec<Range<u64>>, u64, u64) {
-    let mut r = RangedCheckpoint::new(file.len() as u64);
-    let mut asked = Vec::new();
-    let mut state_dict = 0;
-    while !r.is_complete() {
-        let wanted = r.wanted().to_vec();
-        assert!(!wanted.is_empty(), "nothing wanted before completion");
-        for w in wanted {
-            assert!(w.start < w.end && w.end <= file.len() as u64, "{w:?}");
-            r.supply(w.clone(), file[w.start as usize..w.end as usize].to_vec())
-                .unwrap_or_else(|e| panic!("{w:?}: {e}"));
-            asked.push(w);
-        }
-        state_dict = state_dict.max(r.state_dict_bytes());
-    }
-    let transferred = r.transferred();
-    (r.finish().unwrap(), asked, transferred, state_dict)
-}
-
-fn assert_same(a: &Weights, b: &Weights, what: &str) {
-    assert_eq!(a.config(), b.config(), "{what}");
-    assert_eq!(
-        a.tensors().keys().collect::<Vec<_>>(),
-        b.tensors().keys().collect::<Vec<_>>(),
-        "{what}"
-    );
-    for (k, t) in a.tensors() {
-        let u = b.get(k).unwrap();
-        assert_eq!(t.shape(), u.shape(), "{what}: {k}");
-        assert_eq!(t.data(), u.data(), "{what}: {k}");
     }
 }
 

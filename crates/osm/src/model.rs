@@ -404,11 +404,87 @@ impl OsmData {
     pub fn is_empty(&self) -> bool {
         self.nodes.is_empty() && self.ways.is_empty() && self.relations.is_empty()
     }
+
+    /// One dataset from answers for adjoining boxes (a query that was too
+    /// large for the server, asked again in pieces): each element once (the
+    /// first seen), every kind in id order as Overpass writes an answer, the
+    /// bounds' union, the load statistics summed.
+    pub fn merge(parts: Vec<OsmData>) -> OsmData {
+        let mut nodes: Vec<Node> = Vec::new();
+        let mut ways: Vec<Way> = Vec::new();
+        let mut relations: Vec<Relation> = Vec::new();
+        let mut bounds: Option<Bounds> = None;
+        let mut stats = LoadStats::default();
+        for p in parts {
+            nodes.extend(p.nodes);
+            ways.extend(p.ways);
+            relations.extend(p.relations);
+            if let Some(b) = p.bounds {
+                let u = bounds.get_or_insert(b);
+                u.extend(b.min);
+                u.extend(b.max);
+            }
+            let s = p.stats;
+            stats.ways_missing_nodes += s.ways_missing_nodes;
+            stats.missing_node_refs += s.missing_node_refs;
+            stats.partial_ways += s.partial_ways;
+            stats.synthesized_ways += s.synthesized_ways;
+            stats.skipped_elements += s.skipped_elements;
+            for r in s.remarks {
+                if !stats.remarks.contains(&r) {
+                    stats.remarks.push(r);
+                }
+            }
+        }
+        // Stable sorts: of equal ids the first part's element stays first.
+        nodes.sort_by_key(|n| n.id);
+        nodes.dedup_by_key(|n| n.id);
+        ways.sort_by_key(|w| w.id);
+        ways.dedup_by_key(|w| w.id);
+        relations.sort_by_key(|r| r.id);
+        relations.dedup_by_key(|r| r.id);
+        OsmData::new(nodes, ways, relations, bounds, stats)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn merged_pieces_hold_each_element_once_in_id_order() {
+        let node = |id, lat, lon| Node {
+            id,
+            pos: LatLon::new(lat, lon),
+            tags: Tags::new(),
+        };
+        let mut w2 = way(&[1, 2], &[(0.0, 0.0), (0.0, 1.0)]);
+        w2.id = 2;
+        let w1 = way(&[2, 3], &[(0.0, 1.0), (0.0, 2.0)]);
+        let bound = |a: f64, b: f64| Bounds {
+            min: LatLon::new(0.0, a),
+            max: LatLon::new(1.0, b),
+        };
+        let left = OsmData::new(
+            vec![node(2, 0.0, 1.0), node(1, 0.0, 0.0)],
+            vec![w2.clone()],
+            vec![],
+            Some(bound(0.0, 1.0)),
+            LoadStats::default(),
+        );
+        let right = OsmData::new(
+            vec![node(3, 0.0, 2.0), node(2, 0.0, 1.0)],
+            vec![w1, w2],
+            vec![],
+            Some(bound(1.0, 2.0)),
+            LoadStats::default(),
+        );
+        let m = OsmData::merge(vec![left, right]);
+        assert_eq!(m.nodes.iter().map(|n| n.id).collect::<Vec<_>>(), [1, 2, 3]);
+        assert_eq!(m.ways.iter().map(|w| w.id).collect::<Vec<_>>(), [1, 2]);
+        assert_eq!(m.bounds, Some(bound(0.0, 2.0)));
+        assert_eq!(m.way(2).map(|w| w.node_ids.clone()), Some(vec![1, 2]));
+    }
 
     fn way(ids: &[i64], coords: &[(f64, f64)]) -> Way {
         Way {

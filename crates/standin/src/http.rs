@@ -36,6 +36,9 @@ pub(crate) struct Response {
     pub body: Vec<u8>,
     /// Headers beyond the type, length and CORS (`Content-Range`, …).
     pub headers: Vec<(&'static str, String)>,
+    /// The `Content-Length` of an answer to HEAD (the body is empty, the
+    /// length that of the GET's); `None`: the body's.
+    pub head_length: Option<u64>,
 }
 
 impl Response {
@@ -45,6 +48,7 @@ impl Response {
             content_type,
             body,
             headers: Vec::new(),
+            head_length: None,
         }
     }
     pub fn json(status: u16, body: impl Into<Vec<u8>>) -> Response {
@@ -190,7 +194,7 @@ pub(crate) fn write_response(out: &mut impl Write, r: &Response, close: bool) ->
         r.status,
         reason(r.status),
         r.content_type,
-        r.body.len(),
+        r.head_length.unwrap_or(r.body.len() as u64),
         if close { "Connection: close\r\n" } else { "" }
     );
     out.write_all(head.as_bytes())

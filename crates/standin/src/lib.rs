@@ -11,8 +11,8 @@
 //! | `/tiles/maps/vtp/mly1_public/2/{z}/{x}/{y}` | Mapillary coverage tiles (MVT) | `mapillary/tiles/` |
 //! | `/graph/{id}?fields=…`, `/graph/images?…`, `/graph/image_ids?sequence_id=…` | Graph API v4 | `mapillary/graph/` |
 //! | `/cdn/{id}.jpg` | image bytes behind the Graph API's `thumb_*_url`s | `images/lund/*.jpg` |
-//! | `/overpass/map?bbox=…`, `/overpass/interpreter` | Overpass (OSM XML) | an OSM fixture, moved (see below) |
-//! | `/hf/{owner}/{repo}/resolve/{rev}/{path}` | Hugging Face files, with `Range` (206, `Content-Range`) | [`Options::weights`] |
+//! | `/overpass/map?bbox=…`, `/overpass/interpreter`, `/overpass/status` | Overpass (OSM XML; the status page) | an OSM fixture, moved (see below) |
+//! | `/hf/{owner}/{repo}/resolve/{rev}/{path}` | Hugging Face files, with `Range` (206, `Content-Range`), or as the Hub does, a 302 to a CDN on another port ([`HfMode`]) | [`Options::weights`] |
 //!
 //! **Pairings made for plumbing tests, not real data.** The recorded
 //! Mapillary entities (Grand Junction, Colorado) have no pixels and no OSM
@@ -37,8 +37,15 @@
 //! /_control/counts` and `/_control/bytes` report requests and body bytes per
 //! service. That is how an out-of-process run (`mapit fixtures serve`) is
 //! driven.
+//!
+//! The services' refusals — Graph query timeouts, Mapillary's rate-limit
+//! windows, Overpass's slots and out-of-memory remarks — are modes too
+//! ([`AdmissionModes`], module `admission`), so a client is tested against
+//! a server as rough as the real ones.
 #![warn(missing_docs)]
 
+mod admission;
+mod hf;
 mod http;
 mod osm_xml;
 mod routes;
@@ -53,6 +60,8 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
+pub use admission::AdmissionModes;
+pub use hf::HfMode;
 #[doc(hidden)]
 pub use http::parse_requests;
 pub use routes::{Service, TileAuth};
@@ -70,15 +79,30 @@ pub enum Fault {
     Truncated,
     /// The right answer after a delay (milliseconds).
     Slow(u64),
+    /// The Graph API's "Query Timeout" (HTTP 400, code −2, subcode
+    /// 3404014, `"is_transient": false`).
+    QueryTimeout,
+    /// HTTP 200 with an Overpass "Query timed out" runtime-error remark.
+    RemarkTimeout,
+    /// HTTP 200 with an Overpass "out of memory" runtime-error remark.
+    RemarkOutOfMemory,
+    /// HTTP 504 from a gateway in front of the service, without CORS
+    /// headers (a browser sees a network error).
+    GatewayTimeout,
 }
 
 impl Fault {
-    /// Parses `429`, `500`, `truncate`, `slow:<ms>`.
+    /// Parses `429`, `500`, `504`, `truncate`, `slow:<ms>`,
+    /// `query-timeout`, `remark-timeout`, `remark-oom`.
     pub fn parse(s: &str) -> Option<Fault> {
         match s {
             "429" => Some(Fault::RateLimited),
             "500" => Some(Fault::ServerError),
+            "504" => Some(Fault::GatewayTimeout),
             "truncate" => Some(Fault::Truncated),
+            "query-timeout" => Some(Fault::QueryTimeout),
+            "remark-timeout" => Some(Fault::RemarkTimeout),
+            "remark-oom" => Some(Fault::RemarkOutOfMemory),
             _ => s
                 .strip_prefix("slow:")
                 .and_then(|ms| ms.parse().ok())
@@ -114,13 +138,18 @@ pub struct Options {
 }
 
 /// Behaviours the real services may have that a client must cope with.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Modes {
     /// How the coverage tiles take the token.
     pub tile_auth: TileAuth,
     /// Whether the weights answer `Range` requests (206) or ignore the
     /// header and send the whole file (200).
     pub ranges: bool,
+    /// How the services turn requests away (all off by default).
+    pub admission: AdmissionModes,
+    /// How Hugging Face's `resolve/` URLs answer: the file itself, or a
+    /// redirect to a CDN on another origin (module `hf`).
+    pub hf: HfMode,
 }
 
 impl Default for Modes {
@@ -128,6 +157,8 @@ impl Default for Modes {
         Modes {
             tile_auth: TileAuth::Either,
             ranges: true,
+            admission: AdmissionModes::default(),
+            hf: HfMode::default(),
         }
     }
 }
@@ -158,6 +189,10 @@ pub(crate) struct State {
     pub(crate) base: String,
     /// Image ids whose photo the CDN no longer has (404, for good).
     pub(crate) gone: Mutex<std::collections::BTreeSet<String>>,
+    /// Windows and slots the services refuse by.
+    pub(crate) admission: admission::Admission,
+    /// The Hugging Face CDN's base URL (another port: another origin).
+    pub(crate) hf_cdn_base: String,
 }
 
 /// A running stand-in server; stops when dropped.
@@ -166,6 +201,7 @@ pub struct StandIn {
     state: Arc<State>,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
+    cdn: (SocketAddr, Option<JoinHandle<()>>),
 }
 
 /// The base URL of each service, for the engine's `--*-url` options.
@@ -190,6 +226,10 @@ impl StandIn {
         let addr = listener.local_addr()?;
         let base = format!("http://{addr}");
         let data = routes::Data::load(&options, &base)?;
+        // The Hugging Face CDN's port: another origin than `base`.
+        let cdn_listener = TcpListener::bind(("127.0.0.1", 0))?;
+        let cdn_addr = cdn_listener.local_addr()?;
+        let hf_cdn_base = format!("http://{cdn_addr}");
         let state = Arc::new(State {
             data,
             faults: Mutex::new(HashMap::new()),
@@ -198,25 +238,18 @@ impl StandIn {
             modes: Mutex::new(options.modes),
             base,
             gone: Mutex::new(Default::default()),
+            admission: admission::Admission::default(),
+            hf_cdn_base,
         });
         let stop = Arc::new(AtomicBool::new(false));
-        let (st, sp) = (state.clone(), stop.clone());
-        let thread = std::thread::spawn(move || {
-            for conn in listener.incoming() {
-                if sp.load(Ordering::SeqCst) {
-                    break;
-                }
-                if let Ok(stream) = conn {
-                    let st = st.clone();
-                    std::thread::spawn(move || server::serve_connection(stream, &st));
-                }
-            }
-        });
+        let cdn = accept(cdn_listener, state.clone(), stop.clone());
+        let thread = accept(listener, state.clone(), stop.clone());
         Ok(StandIn {
             addr,
             state,
             stop,
             thread: Some(thread),
+            cdn: (cdn_addr, Some(cdn)),
         })
     }
 
@@ -259,6 +292,12 @@ impl StandIn {
         self.state.bytes.lock().expect("bytes").clone()
     }
 
+    /// The most Overpass queries that were in flight at once, and how many
+    /// were refused for want of a slot.
+    pub fn overpass_counts(&self) -> (usize, usize) {
+        self.state.admission.overpass_counts()
+    }
+
     /// Changes how the services behave from the next request on.
     pub fn set_modes(&self, modes: Modes) {
         *self.state.modes.lock().expect("modes") = modes;
@@ -270,6 +309,21 @@ impl StandIn {
             let _ = t.join();
         }
     }
+}
+
+/// Serves `listener`'s connections, each on its own thread, until `stop`.
+fn accept(listener: TcpListener, state: Arc<State>, stop: Arc<AtomicBool>) -> JoinHandle<()> {
+    std::thread::spawn(move || {
+        for conn in listener.incoming() {
+            if stop.load(Ordering::SeqCst) {
+                break;
+            }
+            if let Ok(stream) = conn {
+                let st = state.clone();
+                std::thread::spawn(move || server::serve_connection(stream, &st));
+            }
+        }
+    })
 }
 
 /// The service URLs under a base URL.
@@ -288,7 +342,11 @@ impl Drop for StandIn {
         self.stop.store(true, Ordering::SeqCst);
         // Wake the accept loop so it sees the flag.
         let _ = TcpStream::connect_timeout(&self.addr, Duration::from_millis(200));
-        if let Some(t) = self.thread.take() {
+        let _ = TcpStream::connect_timeout(&self.cdn.0, Duration::from_millis(200));
+        for t in [self.thread.take(), self.cdn.1.take()]
+            .into_iter()
+            .flatten()
+        {
             let _ = t.join();
         }
     }

@@ -9,7 +9,7 @@ use mapit_osm::OsmData;
 use serde_json::{json, Value};
 
 use crate::http::{Request, Response};
-use crate::{osm_xml, Fault, Options, State};
+use crate::{admission, osm_xml, Fault, Options, State};
 
 /// The services, for fault injection and request counts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -371,6 +371,17 @@ pub(crate) fn handle(state: &State, req: &Request) -> (Option<Service>, Response
         if let Some(r) = mapillary_auth(state, req, Service::Graph) {
             return (Some(Service::Graph), r);
         }
+        let modes = state.modes.lock().expect("modes").admission;
+        if rest == "images" {
+            let too_big = modes.search_timeout_above.is_some_and(|limit| {
+                req.param("bbox")
+                    .and_then(parse_bbox)
+                    .is_some_and(|b| admission::area(b) > limit)
+            });
+            if too_big {
+                return (Some(Service::Graph), admission::query_timeout());
+            }
+        }
         return (Some(Service::Graph), graph(d, rest, req));
     }
     if let Some(rest) = path.strip_prefix("/cdn/") {
@@ -386,10 +397,29 @@ pub(crate) fn handle(state: &State, req: &Request) -> (Option<Service>, Response
         return (Some(Service::Cdn), r);
     }
     if let Some(rest) = path.strip_prefix("/overpass/") {
-        return (Some(Service::Overpass), overpass(d, rest, req));
+        if let Some(r) = admission::overpass_user_agent(req) {
+            return (Some(Service::Overpass), r);
+        }
+        let modes = state.modes.lock().expect("modes").admission;
+        if rest == "status" {
+            return (
+                Some(Service::Overpass),
+                state.admission.overpass_status(&modes),
+            );
+        }
+        return (Some(Service::Overpass), overpass(d, rest, req, &modes));
     }
     if let Some(rest) = path.strip_prefix("/hf/") {
         return (Some(Service::Weights), weights(state, rest, req));
+    }
+    if let Some(rest) = path.strip_prefix(crate::hf::CDN_PREFIX) {
+        let r = crate::hf::cdn_path(rest, req).and_then(|rest| {
+            let bytes = weights_file(state, &rest)?;
+            let mut r = serve_bytes(state, &bytes, req);
+            crate::hf::cdn_headers(&mut r, &bytes, &rest);
+            Ok(r)
+        });
+        return (Some(Service::Weights), r.unwrap_or_else(|e| e));
     }
     (None, Response::text(404, "stand-in: unknown path"))
 }
@@ -408,7 +438,7 @@ fn control(state: &State, what: &str, req: &Request) -> Response {
                     state.faults.lock().expect("faults").entry(s).or_default().extend(std::iter::repeat_n(f, times));
                     Response::text(200, "ok")
                 }
-                _ => Response::text(400, "need service=nominatim|tiles|graph|cdn|overpass|weights and kind=429|500|truncate|slow:<ms>"),
+                _ => Response::text(400, "need service=nominatim|tiles|graph|cdn|overpass|weights and kind=429|500|504|truncate|slow:<ms>|query-timeout|remark-timeout|remark-oom"),
             }
         }
         "counts" => {
@@ -442,9 +472,28 @@ fn control(state: &State, what: &str, req: &Request) -> Response {
                     _ => return Response::text(400, "ranges=on|off"),
                 }
             }
+            if let Some(h) = req.param("hf") {
+                match crate::hf::HfMode::parse(h) {
+                    Some(h) => modes.hf = h,
+                    None => return Response::text(400, "hf=direct|redirect|strict"),
+                }
+            }
+            for (k, v) in &req.query {
+                if let Err(e) = modes.admission.set(k, v) {
+                    return Response::text(400, &e);
+                }
+            }
             Response::text(200, "ok")
         }
+        "overpass" => {
+            let (max_in_flight, refused) = state.admission.overpass_counts();
+            Response::json(
+                200,
+                json!({"max_in_flight": max_in_flight, "refused_for_slots": refused}).to_string(),
+            )
+        }
         "reset" => {
+            state.admission.reset();
             state.faults.lock().expect("faults").clear();
             state.counts.lock().expect("counts").clear();
             state.bytes.lock().expect("bytes").clear();
@@ -458,26 +507,46 @@ fn control(state: &State, what: &str, req: &Request) -> Response {
 /// a repository's files: from `{weights}/{owner}/{repo}/{path}`, with
 /// `Range` requests answered 206 (one range: `bytes=a-b`, `bytes=a-`,
 /// `bytes=-n`) unless [`crate::Modes::ranges`] is off, when the whole file
-/// comes back with 200 as from a server that ignores the header.
+/// comes back with 200 as from a server that ignores the header. HEAD gets
+/// the same headers without the body. In the Hub's redirect modes
+/// (`crate::hf`) the answer is a 302 to the CDN instead.
 fn weights(state: &State, rest: &str, req: &Request) -> Response {
+    let bytes = match weights_file(state, rest) {
+        Ok(b) => b,
+        Err(r) => return r,
+    };
+    if let Some(r) = crate::hf::resolve(state, rest, &bytes) {
+        return r;
+    }
+    serve_bytes(state, &bytes, req)
+}
+
+/// The file `{owner}/{repo}/resolve/{revision}/{path}` names, or the 404.
+fn weights_file(state: &State, rest: &str) -> Result<Vec<u8>, Response> {
     let Some(dir) = &state.data.weights else {
-        return Response::text(404, "stand-in: no weights folder (Options::weights)");
+        return Err(Response::text(
+            404,
+            "stand-in: no weights folder (Options::weights)",
+        ));
     };
     let parts: Vec<&str> = rest.splitn(5, '/').collect();
     let [owner, repo, "resolve", _revision, file] = parts.as_slice() else {
-        return Response::text(404, "Entry not found");
+        return Err(Response::text(404, "Entry not found"));
     };
     if [owner, repo].iter().any(|p| p.contains("..")) || file.split('/').any(|p| p == "..") {
-        return Response::text(400, "bad path");
+        return Err(Response::text(400, "bad path"));
     }
-    let Ok(bytes) = std::fs::read(dir.join(owner).join(repo).join(file)) else {
-        return Response::text(404, "Entry not found");
-    };
+    std::fs::read(dir.join(owner).join(repo).join(file))
+        .map_err(|_| Response::text(404, "Entry not found"))
+}
+
+/// A file's bytes as answer to `req`: whole, or the range asked for.
+fn serve_bytes(state: &State, bytes: &[u8], req: &Request) -> Response {
     let total = bytes.len() as u64;
     let ranges = state.modes.lock().expect("modes").ranges;
     let range = req.header("range").filter(|_| ranges);
     let mut r = match range.map(|h| parse_range(h, total)) {
-        None => Response::new(200, "application/octet-stream", bytes),
+        None => Response::new(200, "application/octet-stream", bytes.to_vec()),
         Some(Some((a, b))) => {
             let mut r = Response::new(
                 206,
@@ -497,6 +566,10 @@ fn weights(state: &State, rest: &str, req: &Request) -> Response {
     };
     if ranges {
         r.headers.push(("Accept-Ranges", "bytes".into()));
+    }
+    if req.method == "HEAD" {
+        r.head_length = Some(r.body.len() as u64);
+        r.body.clear();
     }
     r
 }
@@ -603,7 +676,7 @@ fn graph(d: &Data, rest: &str, req: &Request) -> Response {
     }
 }
 
-fn overpass(d: &Data, rest: &str, req: &Request) -> Response {
+fn overpass(d: &Data, rest: &str, req: &Request, modes: &admission::AdmissionModes) -> Response {
     let bbox = match rest {
         "map" => req.param("bbox").and_then(parse_bbox),
         "interpreter" => {
@@ -621,6 +694,13 @@ fn overpass(d: &Data, rest: &str, req: &Request) -> Response {
         _ => return Response::text(404, "unknown Overpass endpoint"),
     };
     match bbox {
+        Some(b)
+            if modes
+                .overpass_max_area
+                .is_some_and(|m| admission::area(b) > m) =>
+        {
+            admission::overpass_remark(admission::OOM_REMARK)
+        }
         Some([w, s, e, n]) => {
             let xml = osm_xml::map_call(&d.osm, w, s, e, n);
             Response::new(200, "application/osm3s+xml", xml.into_bytes())

@@ -1,12 +1,14 @@
-//! The connection loop: reads requests (`http`), asks `routes` for the
-//! answer, counts it per service and applies the next queued fault.
+//! The connection loop: reads requests (`http`), admits them (Overpass
+//! slots, Mapillary windows: `admission`), asks `routes` for the answer,
+//! counts it per service and applies the next queued fault.
 
 use std::io::{BufReader, Write};
 use std::net::TcpStream;
 use std::time::Duration;
 
 use crate::http::{self, read_request, write_preflight, write_response, Response, CORS};
-use crate::{routes, Fault, State};
+use crate::routes::Service;
+use crate::{admission, routes, Fault, State};
 
 /// Serves one connection until the client closes it or asks to.
 pub(crate) fn serve_connection(stream: TcpStream, state: &State) {
@@ -24,12 +26,45 @@ pub(crate) fn serve_connection(stream: TcpStream, state: &State) {
             // A CORS preflight (the browser app sends `Authorization`, so
             // every Graph and tile request has one). It is no request to
             // the service: it neither counts nor consumes a fault.
+            if crate::hf::refuses_preflight(state, &req) {
+                let _ = out.write_all(crate::hf::PREFLIGHT_REFUSAL.as_bytes());
+                break;
+            }
             if !write_preflight(&mut out, close) || close {
                 break;
             }
             continue;
         }
-        let (service, response) = routes::handle(state, &req);
+        let modes = state.modes.lock().expect("modes").admission;
+        // An Overpass query holds a slot until its answer is written.
+        let _slot = if matches!(req.path.as_str(), "/overpass/interpreter" | "/overpass/map") {
+            match state.admission.overpass_begin(&modes) {
+                Ok(g) => Some(g),
+                Err(refusal) => {
+                    *state
+                        .counts
+                        .lock()
+                        .expect("counts")
+                        .entry(Service::Overpass)
+                        .or_default() += 1;
+                    if !write_response(&mut out, &refusal, close) || close {
+                        break;
+                    }
+                    continue;
+                }
+            }
+        } else {
+            None
+        };
+        let (service, mut response) = routes::handle(state, &req);
+        if let Some(s @ (Service::Tiles | Service::Graph)) = service {
+            if let Some(r) = state
+                .admission
+                .mapillary(&modes, s, &state.data.rate_limit_body)
+            {
+                response = r;
+            }
+        }
         if let Some(s) = service {
             *state.bytes.lock().expect("bytes").entry(s).or_default() += response.body.len() as u64;
         }
@@ -54,6 +89,32 @@ pub(crate) fn serve_connection(stream: TcpStream, state: &State) {
                 &Response::text(500, "Internal Server Error"),
                 close,
             ),
+            Some(Fault::QueryTimeout) => {
+                write_response(&mut out, &admission::query_timeout(), close)
+            }
+            Some(Fault::RemarkTimeout) => write_response(
+                &mut out,
+                &admission::overpass_remark(admission::TIMEOUT_REMARK),
+                close,
+            ),
+            Some(Fault::RemarkOutOfMemory) => write_response(
+                &mut out,
+                &admission::overpass_remark(admission::OOM_REMARK),
+                close,
+            ),
+            Some(Fault::GatewayTimeout) => {
+                // From a proxy in front of the service: no CORS headers.
+                let body = "<html><head><title>504 Gateway Time-out</title></head><body><center><h1>504 Gateway Time-out</h1></center><hr><center>nginx</center></body></html>\n";
+                let head = format!(
+                    "HTTP/1.1 504 Gateway Time-out\r\nContent-Type: text/html\r\nContent-Length: {}\r\n{}\r\n",
+                    body.len(),
+                    if close { "Connection: close\r\n" } else { "" }
+                );
+                out.write_all(head.as_bytes())
+                    .and_then(|_| out.write_all(body.as_bytes()))
+                    .and_then(|_| out.flush())
+                    .is_ok()
+            }
             Some(Fault::Truncated) => {
                 // Promise at least one byte more than is sent, so even an
                 // empty answer arrives truncated.

@@ -9,6 +9,9 @@ use mapit_standin::{Fault, Options, Service, StandIn};
 
 const TOKEN: &str = "MLY|1234567890|abcdef";
 
+/// Overpass answers 406 to clients that do not identify themselves.
+const UA: (&str, &str) = ("User-Agent", "mapit-test (+https://example.org)");
+
 fn fixtures() -> PathBuf {
     mapit_fixtures::dir()
 }
@@ -191,7 +194,7 @@ fn overpass_serves_the_moved_map_around_the_sequence() {
     let (st, body) = get(
         &s,
         "/overpass/map?bbox=-108.5725,39.0660,-108.5690,39.0690",
-        &[],
+        &[UA],
     );
     assert_eq!(st, 200);
     let data = mapit_osm::read_osm_xml(&body).unwrap();
@@ -217,12 +220,12 @@ fn overpass_serves_the_moved_map_around_the_sequence() {
         &s,
         "POST",
         "/overpass/interpreter",
-        &[("Content-Type", "application/x-www-form-urlencoded")],
+        &[("Content-Type", "application/x-www-form-urlencoded"), UA],
         q.as_bytes(),
     );
     assert_eq!(st, 200);
     assert_eq!(body2, body);
-    assert_eq!(get(&s, "/overpass/map", &[]).0, 400);
+    assert_eq!(get(&s, "/overpass/map", &[UA]).0, 400);
 }
 
 #[test]
@@ -323,4 +326,89 @@ fn a_revoked_token_gets_the_recorded_token_error() {
     );
     assert_eq!(st, 401);
     assert_eq!(json(&body)["error"]["code"], 190);
+}
+
+#[test]
+fn overpass_refuses_anonymous_clients_and_busy_slots_as_the_real_one() {
+    let s = StandIn::start(Options::new(fixtures())).unwrap();
+    let q = "/overpass/map?bbox=-108.5725,39.0660,-108.5690,39.0690";
+    let ua = [UA];
+    assert_eq!(get(&s, q, &[]).0, 406);
+    assert_eq!(get(&s, q, &ua).0, 200);
+    // One slot, held 1.5 s after each query.
+    let (st, _) = request(&s, "POST", "/_control/mode?overpass_slots=1/1500", &[], b"");
+    assert_eq!(st, 200);
+    assert_eq!(get(&s, q, &ua).0, 200);
+    let (st, body) = get(&s, q, &ua);
+    assert_eq!(st, 429, "{}", String::from_utf8_lossy(&body));
+    let (st, page) = get(&s, "/overpass/status", &ua);
+    assert_eq!(st, 200);
+    let page = String::from_utf8(page).unwrap();
+    assert!(page.contains("Rate limit: 1\n"), "{page}");
+    assert!(page.contains(", in 2 seconds.\n"), "{page}");
+    assert_eq!(
+        mapit_osm::overpass::parse_status(&page),
+        mapit_osm::overpass::SlotStatus::FreeIn(2)
+    );
+    std::thread::sleep(std::time::Duration::from_millis(1600));
+    let (_, page) = get(&s, "/overpass/status", &ua);
+    assert!(String::from_utf8(page)
+        .unwrap()
+        .contains("1 slots available now."));
+    assert_eq!(get(&s, q, &ua).0, 200);
+    assert_eq!(s.overpass_counts(), (1, 1));
+    // Large boxes run out of memory, every time; small ones do not.
+    request(
+        &s,
+        "POST",
+        "/_control/mode?overpass_slots=off&overpass_max_area=0.000005",
+        &[],
+        b"",
+    );
+    for _ in 0..2 {
+        let (st, body) = get(&s, q, &ua);
+        assert_eq!(st, 200);
+        let e = mapit_osm::read_any(&body).unwrap_err().to_string();
+        assert!(e.contains("out of memory"), "{e}");
+    }
+    let small = "/overpass/map?bbox=-108.5725,39.0660,-108.5710,39.0675";
+    let (st, body) = get(&s, small, &ua);
+    assert_eq!(st, 200);
+    assert!(mapit_osm::read_any(&body).is_ok());
+}
+
+#[test]
+fn graph_searches_over_dense_boxes_time_out_and_windows_fill() {
+    let s = StandIn::start(Options::new(fixtures())).unwrap();
+    let big = "/graph/images?bbox=-108.6,39.0,-108.5,39.1&fields=id";
+    let small = "/graph/images?bbox=-108.6,39.0,-108.59,39.01&fields=id";
+    request(
+        &s,
+        "POST",
+        "/_control/mode?search_timeout_above=0.001",
+        &[],
+        b"",
+    );
+    let (st, body) = get(&s, big, &auth());
+    assert_eq!(st, 400);
+    let e = mapit_mapillary::graph::classify_error(st, &body);
+    assert_eq!(e.kind, mapit_mapillary::graph::ErrorKind::QueryTimeout);
+    assert_eq!(get(&s, small, &auth()).0, 200);
+    // A queued timeout hits an entity fetch as well.
+    s.inject(Service::Graph, Fault::QueryTimeout, 1);
+    assert_eq!(get(&s, "/graph/135511895288847?fields=id", &auth()).0, 400);
+    assert_eq!(get(&s, "/graph/135511895288847?fields=id", &auth()).0, 200);
+    // Two requests a window, then code 4 until it ends.
+    request(
+        &s,
+        "POST",
+        "/_control/mode?search_timeout_above=off&mapillary_window=2/60000",
+        &[],
+        b"",
+    );
+    assert_eq!(get(&s, small, &auth()).0, 200);
+    assert_eq!(get(&s, small, &auth()).0, 200);
+    let (st, body) = get(&s, small, &auth());
+    assert_eq!(st, 429);
+    assert_eq!(json(&body)["error"]["code"], 4);
 }

@@ -248,7 +248,14 @@ pub(crate) async fn fetch_area(ui: Ui, generation: u64, lat: f64, lon: f64) {
     });
     ui.busy
         .set("Fetching OSM around the photo (Overpass) …".into());
-    let osm = services::overpass(&cfg(), lat, lon, AREA_HALF_M).await;
+    let waiting = |m: String| {
+        let wanted = ui.current(generation);
+        if wanted {
+            ui.busy.set(m);
+        }
+        wanted
+    };
+    let osm = services::overpass(&cfg(), lat, lon, AREA_HALF_M, &waiting).await;
     if !ui.current(generation) {
         return;
     }

@@ -8,8 +8,14 @@
 //! plus the widest stroke) so images near its edge see everything; by
 //! default through `/interpreter` with a query that completes every
 //! multipolygon's member ways. An answer is cached (`osm_cache/14_x_y.osm`)
-//! only once it parses, and an Overpass runtime-error remark is an error
-//! (retried), never data.
+//! only once it parses, and an Overpass runtime-error remark is an error,
+//! never data: a timed-out query is asked again after a backoff; one the
+//! server ran out of memory for would fail the same way again, so its box
+//! is asked for in quarters instead (`14_x_y-0.osm` … `-3`, quartered again
+//! up to [`MAX_OSM_SPLITS`] times; an empty `14_x_y.split` marks the split
+//! so a rerun does not ask for the whole box again), and the pieces are
+//! merged into the tile's data (each element once, in id order — the
+//! order of a whole answer).
 //!
 //! Masks come from `mapit_bev::BevRenderer` with the configured style
 //! (`mapit` by default, `mia-2024` selectable): `semantic_masks/<id>.npy`
@@ -29,7 +35,7 @@ use super::images::{load_views, ViewRecord};
 use super::keyframes::Keyframes;
 use super::Stage;
 use crate::config::{OverpassMode, PlaceSpec};
-use crate::http::{classify_plain, Method, Response, Service, Verdict};
+use crate::http::{classify_plain, HttpError, Method, Response, Service, Verdict};
 use crate::state::{parallel_map, PlaceDir};
 use crate::{fsio, Ctx, EngineError};
 
@@ -52,12 +58,22 @@ fn padded_bounds(t: Tile, margin_m: f64) -> Bbox {
     }
 }
 
-/// Overpass answers are data only when they parse; a runtime-error remark
-/// (a timeout or memory limit on the server) is retried.
+/// How many times a tile's box may be quartered when Overpass cannot
+/// afford it (3: pieces down to 1/64 of a padded z14 tile, ≈ 0.06 km²).
+pub(crate) const MAX_OSM_SPLITS: u32 = 3;
+
+/// Overpass answers are data only when they parse. A runtime-error remark
+/// that the server ran out of memory asks for a smaller box; any other
+/// (a timeout: the server was busy) is retried.
 fn classify_osm(r: &Response) -> Verdict {
+    use mapit_osm::overpass::{remark_kind, RemarkKind};
     match classify_plain(r) {
         Verdict::Accept => match mapit_osm::read_any(&r.body) {
             Ok(_) => Verdict::Accept,
+            Err(mapit_osm::OsmError::OverpassRemark(remark)) => match remark_kind(&remark) {
+                RemarkKind::TooLarge => Verdict::Shrink(remark),
+                RemarkKind::TimedOut | RemarkKind::Other => Verdict::Retry(remark),
+            },
             Err(e) => Verdict::Retry(format!("Overpass answer is not usable OSM data: {e}")),
         },
         v => v,
@@ -65,19 +81,86 @@ fn classify_osm(r: &Response) -> Verdict {
 }
 
 fn load_osm(ctx: &Ctx<'_>, dir: &PlaceDir, tile: Tile) -> Result<mapit_osm::OsmData, EngineError> {
-    let path = dir
-        .path("osm_cache")
-        .join(format!("{}_{}_{}.osm", tile.z, tile.x, tile.y));
-    if let Some(bytes) = ctx.read_optional(&path)? {
-        if let Ok(d) = mapit_osm::read_any(&bytes) {
-            return Ok(d);
+    let key = format!("{}_{}_{}", tile.z, tile.x, tile.y);
+    load_box(
+        ctx,
+        dir,
+        &key,
+        padded_bounds(tile, ctx.config.bev.margin_m),
+        0,
+    )
+}
+
+/// The OSM of box `b`, cached as `osm_cache/{key}.osm`, or merged from its
+/// quarters' when Overpass could not afford it whole.
+fn load_box(
+    ctx: &Ctx<'_>,
+    dir: &PlaceDir,
+    key: &str,
+    b: Bbox,
+    depth: u32,
+) -> Result<mapit_osm::OsmData, EngineError> {
+    let cache = dir.path("osm_cache");
+    let path = cache.join(format!("{key}.osm"));
+    let marker = cache.join(format!("{key}.split"));
+    if !ctx.exists(&marker) {
+        if let Some(bytes) = ctx.read_optional(&path)? {
+            if let Ok(d) = mapit_osm::read_any(&bytes) {
+                return Ok(d);
+            }
+        }
+        match fetch_box(ctx, &b) {
+            Ok(body) => {
+                let data = mapit_osm::read_any(&body).map_err(|e| EngineError::Data {
+                    path: path.clone(),
+                    message: e.to_string(),
+                })?;
+                fsio::create_dir(&cache)?;
+                ctx.write(&path, &body)?;
+                return Ok(data);
+            }
+            Err(HttpError::TooLarge { reason, .. }) if depth < MAX_OSM_SPLITS => {
+                ctx.note(&format!(
+                    "OSM box {key} is too large for Overpass ({reason}): asking for it in quarters"
+                ));
+                fsio::create_dir(&cache)?;
+                ctx.write(&marker, b"")?;
+            }
+            Err(e) => return Err(e.into()),
         }
     }
-    let b = padded_bounds(tile, ctx.config.bev.margin_m);
+    let mut parts = Vec::with_capacity(4);
+    for (i, q) in quarters(&b).into_iter().enumerate() {
+        parts.push(load_box(ctx, dir, &format!("{key}-{i}"), q, depth + 1)?);
+    }
+    Ok(mapit_osm::OsmData::merge(parts))
+}
+
+/// `b` cut in four at its middle (west-south, east-south, west-north,
+/// east-north): together exactly `b`, so every element a query for `b`
+/// selects is selected by a query for one of them.
+fn quarters(b: &Bbox) -> [Bbox; 4] {
+    let (mx, my) = ((b.west + b.east) / 2.0, (b.south + b.north) / 2.0);
+    let q = |west, south, east, north| Bbox {
+        west,
+        south,
+        east,
+        north,
+    };
+    [
+        q(b.west, b.south, mx, my),
+        q(mx, b.south, b.east, my),
+        q(b.west, my, mx, b.north),
+        q(mx, my, b.east, b.north),
+    ]
+}
+
+/// One Overpass request for box `b`; the body of a usable answer.
+fn fetch_box(ctx: &Ctx<'_>, b: &Bbox) -> Result<Vec<u8>, HttpError> {
     let base = ctx.config.services.overpass.trim_end_matches('/');
     let resp = match ctx.config.bev.overpass_mode {
         OverpassMode::Interpreter => {
-            let body = mapit_osm::overpass::form_body(&overpass_query(&b));
+            let body = mapit_osm::overpass::form_body(&overpass_query(b));
             ctx.client.request(
                 Service::Overpass,
                 Method::PostForm(body.as_bytes()),
@@ -96,13 +179,7 @@ fn load_osm(ctx: &Ctx<'_>, dir: &PlaceDir, tile: Tile) -> Result<mapit_osm::OsmD
             &classify_osm,
         )?,
     };
-    let data = mapit_osm::read_any(&resp.body).map_err(|e| EngineError::Data {
-        path: path.clone(),
-        message: e.to_string(),
-    })?;
-    fsio::create_dir(&dir.path("osm_cache"))?;
-    ctx.write(&path, &resp.body)?;
-    Ok(data)
+    Ok(resp.body)
 }
 
 fn load_style(spec: &str) -> Result<Style, EngineError> {

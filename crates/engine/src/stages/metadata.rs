@@ -7,7 +7,13 @@
 //! as the place's box, is split in four while it is larger than the API
 //! accepts (0.01 deg²) or holds more tile points than one answer can carry,
 //! and is split again when an answer comes back full (`limit` images:
-//! there may be more). Each answer is cached verbatim under `cache/search/`
+//! there may be more) or when the Graph API gives up on it ("Query
+//! Timeout", HTTP 400: dense areas; a smaller box nearly always succeeds).
+//! A cell that still fails after its retries (at the deepest level, or for
+//! another transient reason) is recorded in `failed.jsonl` and the stage
+//! goes on: its image points are then fetched one by one like any point no
+//! search returned, and the next run searches it again. Each answer is
+//! cached verbatim under `cache/search/`
 //! (cell keys are quadtree paths, so the plan is the same on every run), and
 //! a rerun fetches only missing cells.
 //!
@@ -27,8 +33,8 @@ use mapit_core::time::year_start_ms;
 use mapit_dataset::TableFile;
 use mapit_mapillary::filters::FilterFn;
 use mapit_mapillary::graph::{
-    image_request, image_search_request, parse_image, parse_image_list, ImageEntity, ImageSearch,
-    MIA_IMAGE_FIELDS,
+    classify_error, image_request, image_search_request, parse_image, parse_image_list, ErrorKind,
+    ImageEntity, ImageSearch, MIA_IMAGE_FIELDS,
 };
 use mapit_mapillary::tiles::Bbox;
 
@@ -36,7 +42,7 @@ use super::places::Boundary;
 use super::points::KeptPoint;
 use super::Stage;
 use crate::config::PlaceSpec;
-use crate::http::{classify_mapillary, Response, Service, Verdict};
+use crate::http::{classify_mapillary, HttpError, Response, Service, Verdict};
 use crate::state::{parallel_map, read_json, read_json_optional, to_json, PlaceDir};
 use crate::{fsio, tables, Ctx, EngineError};
 
@@ -155,14 +161,27 @@ fn date_bounds(ctx: &Ctx<'_>) -> Result<(Option<i64>, Option<i64>), EngineError>
     Ok(bounds)
 }
 
-fn classify_list(r: &Response) -> Verdict {
-    match classify_mapillary(r) {
+/// A search answer is data once it parses; a query timeout on a cell that
+/// can still be split asks for less instead of the same again.
+fn classify_search(can_split: bool) -> impl Fn(&Response) -> Verdict {
+    move |r: &Response| match classify_mapillary(r) {
         Verdict::Accept => match parse_image_list(r.status, &r.body) {
             Ok(_) => Verdict::Accept,
             Err(e) => Verdict::Retry(format!("search answer unreadable: {e}")),
         },
+        Verdict::Retry(m)
+            if can_split && classify_error(r.status, &r.body).kind == ErrorKind::QueryTimeout =>
+        {
+            Verdict::Shrink(m)
+        }
         v => v,
     }
+}
+
+/// The failure-record id of a search cell (never an image id: those are
+/// digits only).
+fn cell_item(cell: &Cell) -> String {
+    format!("search-cell-{}", cell.key)
 }
 
 fn search(
@@ -170,6 +189,7 @@ fn search(
     dir: &PlaceDir,
     cell: &Cell,
     dates: (Option<i64>, Option<i64>),
+    can_split: bool,
 ) -> Result<(Vec<ImageEntity>, bool), EngineError> {
     let path = dir.cache("search").join(format!("{}.json", cell.key));
     if let Some(bytes) = fsio::read_optional(&path)? {
@@ -192,9 +212,12 @@ fn search(
                 message: format!("search cell {}: {e}", cell.key),
             }
         })?;
-    let resp = ctx
-        .client
-        .get(Service::Graph, &req.url(), &req.headers, &classify_list)?;
+    let resp = ctx.client.get(
+        Service::Graph,
+        &req.url(),
+        &req.headers,
+        &classify_search(can_split),
+    )?;
     let list = parse_image_list(resp.status, &resp.body).map_err(|e| EngineError::Data {
         path: path.clone(),
         message: e.to_string(),
@@ -267,19 +290,51 @@ pub(crate) fn run(
         .begin(&spec.name, Stage::Metadata, todo.len() as u64);
     let mut found: BTreeMap<String, Vec<ImageEntity>> = BTreeMap::new();
     let (mut searched, mut fetched, mut splits) = (0usize, 0usize, 0usize);
+    let (mut timeout_splits, mut failed_cells) = (0usize, 0usize);
     let limit = ctx.config.metadata.search_limit as usize;
+    let max_depth = ctx.config.metadata.max_depth;
+    let mut backoff = 0u32;
     while !todo.is_empty() {
+        if backoff > 0 {
+            // The API just gave up on queries: let it breathe before the
+            // smaller ones.
+            ctx.client.pause(backoff);
+        }
         let results = parallel_map(&todo, ctx.config.limits.concurrency, ctx.stop, |c| {
-            let r = search(ctx, dir, c, dates);
+            let r = search(ctx, dir, c, dates, c.depth < max_depth);
             ctx.progress.advance(1);
             r
         });
         let mut next = Vec::new();
+        let mut timed_out = false;
         for (cell, r) in todo.iter().zip(results) {
             let (list, was_fetched) = match r {
                 None => return Err(EngineError::Aborted),
-                Some(r) => r?,
+                Some(Ok(r)) => r,
+                Some(Err(e)) if e.is_fatal() => return Err(e),
+                Some(Err(EngineError::Http(HttpError::TooLarge { .. }))) => {
+                    timeout_splits += 1;
+                    timed_out = true;
+                    next.extend(cell.children());
+                    continue;
+                }
+                Some(Err(e @ EngineError::Http(_))) => {
+                    // Given up on for now: the cell's points are fetched one
+                    // by one below, and the next run searches it again.
+                    failed_cells += 1;
+                    let transient = matches!(&e, EngineError::Http(h) if h.is_transient());
+                    dir.record_failure(
+                        ctx,
+                        Stage::Metadata,
+                        &cell_item(cell),
+                        &e.to_string(),
+                        transient,
+                    )?;
+                    continue;
+                }
+                Some(Err(e)) => return Err(e),
             };
+            dir.clear_failure(ctx, Stage::Metadata, &cell_item(cell))?;
             searched += 1;
             fetched += usize::from(was_fetched);
             if list.len() >= limit && cell.depth < ctx.config.metadata.max_depth {
@@ -297,6 +352,7 @@ pub(crate) fn run(
         }
         next.sort_by(|a, b| a.key.cmp(&b.key));
         todo = next;
+        backoff = if timed_out { backoff + 1 } else { 0 };
     }
     // One entity per id: the first cell (in key order) that returned it.
     let mut by_id: BTreeMap<String, ImageEntity> = BTreeMap::new();
@@ -344,7 +400,7 @@ pub(crate) fn run(
     })?;
     ctx.write(&dir.table(TableFile::ImageMetadata), &table.to_parquet())?;
     Ok(format!(
-        "metadata: {searched} search cells ({splits} split for being full), {} one by one, {fetched} fetched now, {failed} failed; {} images in the place (of {total} returned)",
+        "metadata: {searched} search cells ({splits} split for being full, {timeout_splits} for timing out, {failed_cells} failed for now), {} one by one, {fetched} fetched now, {failed} failed; {} images in the place (of {total} returned)",
         missing.len(),
         entities.len()
     ))

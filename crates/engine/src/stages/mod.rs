@@ -53,6 +53,7 @@ impl<'a> PlaceRun<'a> {
                 dir: dir.root.clone(),
                 kept_pairs: 0,
                 failed: 0,
+                to_retry: 0,
                 summaries: Vec::new(),
                 error: None,
             },
@@ -235,6 +236,7 @@ impl<'a> PlaceRun<'a> {
     pub(crate) fn close(&mut self, ctx: &Ctx<'_>) -> Result<(), EngineError> {
         if !ctx.stopped() && self.dir.root.exists() {
             self.report.failed = self.dir.write_failed_jsonl(ctx)?;
+            self.report.to_retry = self.dir.transient_failures()?;
         }
         self.report.kept_pairs = split::count_pairs(ctx, &self.dir).unwrap_or(0);
         Ok(())

@@ -162,6 +162,7 @@ fn tile_points(
         // Not ours (we cache only tiles that decode): fetch it again.
     }
     let token = ctx.token("points")?;
+    ctx.tiles.spend()?;
     let query = ctx.tile_query.load(Ordering::Relaxed);
     let auth = if query {
         TileAuth::Query

@@ -54,6 +54,14 @@ pub fn config(s: &StandIn) -> Config {
     for r in c.limits.rates.values_mut() {
         *r = 1000.0;
     }
+    // The stand-in's rate-limit windows are short; the real ones last a
+    // minute (30 s for Overpass).
+    for w in c.limits.windows_s.values_mut() {
+        *w = 0.05;
+    }
+    // The daily tile count belongs to no dataset; keep the tests' apart
+    // from the machine's.
+    c.limits.state_dir = Some(PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("state"));
     // Small blocks so the 400 m recorded sequence spans several.
     c.split.block_m = 60.0;
     c.split.buffer_m = 0.0;

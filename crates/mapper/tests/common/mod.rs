@@ -3,9 +3,10 @@
 
 #![allow(dead_code)]
 
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use mapit_mapper::{Camera, Gravity, PreprocessOptions};
+use mapit_mapper::{Camera, Gravity, PreprocessOptions, RangedCheckpoint, Weights};
 
 pub fn golden_dir() -> PathBuf {
     Path::new(&*std::env::var("CARGO_MANIFEST_DIR").unwrap()).join("tests/golden")
@@ -102,4 +103,39 @@ pub fn input() -> (Vec<u8>, usize, usize, Camera, Gravity, PreprocessOptions) {
         },
         opts,
     )
+}
+
+/// Drives the reader from `file`, as a server that honours every range
+/// would; returns the weights and the ranges asked for, in order.
+pub fn read_ranged(file: &[u8]) -> (Weights, Vec<Range<u64>>, u64, u64) {
+    let mut r = RangedCheckpoint::new(file.len() as u64);
+    let mut asked = Vec::new();
+    let mut state_dict = 0;
+    while !r.is_complete() {
+        let wanted = r.wanted().to_vec();
+        assert!(!wanted.is_empty(), "nothing wanted before completion");
+        for w in wanted {
+            assert!(w.start < w.end && w.end <= file.len() as u64, "{w:?}");
+            r.supply(w.clone(), file[w.start as usize..w.end as usize].to_vec())
+                .unwrap_or_else(|e| panic!("{w:?}: {e}"));
+            asked.push(w);
+        }
+        state_dict = state_dict.max(r.state_dict_bytes());
+    }
+    let transferred = r.transferred();
+    (r.finish().unwrap(), asked, transferred, state_dict)
+}
+
+pub fn assert_same(a: &Weights, b: &Weights, what: &str) {
+    assert_eq!(a.config(), b.config(), "{what}");
+    assert_eq!(
+        a.tensors().keys().collect::<Vec<_>>(),
+        b.tensors().keys().collect::<Vec<_>>(),
+        "{what}"
+    );
+    for (k, t) in a.tensors() {
+        let u = b.get(k).unwrap();
+        assert_eq!(t.shape(), u.shape(), "{what}: {k}");
+        assert_eq!(t.data(), u.data(), "{what}: {k}");
+    }
 }
