@@ -343,7 +343,7 @@ pub fn run(args: CurateArgs, v: Verbosity) -> Result<bool> {
     }
     if report.to_retry() > 0 {
         println!(
-            "{} items are waiting for a retry (failed for a transient reason): run the same command again",
+            "items waiting for a retry: {} (they failed for a transient reason): run the same command again",
             report.to_retry()
         );
     }

@@ -57,7 +57,9 @@ fn curate_cmd(s: &StandIn, config: &Path, out: &Path, token_file: &Path) -> Comm
         .args(["--mapillary-graph-url", &u.graph])
         .args(["--overpass-url", &u.overpass])
         .args(["--concurrency", "1"])
-        .env_remove("MAPILLARY_TOKEN");
+        .env_remove("MAPILLARY_TOKEN")
+        // The daily tile count belongs to no dataset: keep the tests' own.
+        .env("MAPIT_STATE_DIR", out.with_extension("state"));
     c
 }
 
@@ -106,6 +108,77 @@ fn a_malformed_token_is_rejected_before_any_request() {
     }
     assert!(s.counts().values().all(|&n| n == 0), "{:?}", s.counts());
     assert!(!dir.join("out").exists());
+}
+
+#[test]
+fn the_summary_says_what_was_waited_for_and_what_waits_for_a_retry() {
+    let s = StandIn::start(Options::new(fixtures())).unwrap();
+    let dir = tmp("curate-waits");
+    let token = write(&dir, "token", TOKEN);
+    // Mapillary's windows as the stand-in keeps them: two requests per
+    // half second; the config waits out half a second.
+    let cfg = write(
+        &dir,
+        "curate.toml",
+        r#"
+filter_pipeline = "mia_rural"
+[[places]]
+name = "Grand Junction"
+[limits]
+backoff_base_ms = 5
+backoff_max_ms = 50
+max_attempts = 2
+rates = { nominatim = 1000.0, overpass = 1000.0 }
+windows_s = { tiles = 0.5, graph = 0.5 }
+[metadata]
+max_depth = 0
+[split]
+block_m = 60.0
+buffer_m = 0.0
+"#,
+    );
+    s.set_modes(mapit_standin::Modes {
+        admission: mapit_standin::AdmissionModes {
+            mapillary_window: Some((2, Duration::from_millis(500))),
+            ..Default::default()
+        },
+        ..Default::default()
+    });
+    let o = curate_cmd(&s, &cfg, &dir.join("out"), &token)
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{t}");
+    assert!(
+        t.contains("waited ") && t.contains("s for tiles rate-limit windows"),
+        "{t}"
+    );
+    assert!(!t.contains("waiting for a retry"), "{t}");
+
+    // The place's one search times out on every attempt: recorded, said,
+    // and the exit code asks for another run.
+    s.set_modes(mapit_standin::Modes::default());
+    s.inject(
+        mapit_standin::Service::Graph,
+        mapit_standin::Fault::QueryTimeout,
+        2,
+    );
+    let o = curate_cmd(&s, &cfg, &dir.join("out2"), &token)
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(t.contains("items waiting for a retry: 1 "), "{t}");
+    let failed = std::fs::read_to_string(dir.join("out2/grand_junction/failed.jsonl")).unwrap();
+    assert!(
+        failed.contains("search-cell-r") && failed.contains("Query Timeout"),
+        "{failed}"
+    );
+    // Asked again, it completes.
+    let o = curate_cmd(&s, &cfg, &dir.join("out2"), &token)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
 }
 
 #[test]

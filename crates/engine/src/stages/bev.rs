@@ -12,7 +12,7 @@
 //! never data: a timed-out query is asked again after a backoff; one the
 //! server ran out of memory for would fail the same way again, so its box
 //! is asked for in quarters instead (`14_x_y-0.osm` … `-3`, quartered again
-//! up to [`MAX_OSM_SPLITS`] times; an empty `14_x_y.split` marks the split
+//! up to three times, `MAX_OSM_SPLITS`; an empty `14_x_y.split` marks the split
 //! so a rerun does not ask for the whole box again), and the pieces are
 //! merged into the tile's data (each element once, in id order — the
 //! order of a whole answer).
