@@ -60,7 +60,7 @@ fn agent(redirects: u32) -> ureq::Agent {
         .tls_config(mapit_engine::http::tls_config())
         .http_status_as_error(false)
         .max_redirects(redirects)
-        .user_agent(concat!("mapit/", env!("CARGO_PKG_VERSION")))
+        .user_agent(mapit_engine::http::USER_AGENT)
         .timeout_global(Some(Duration::from_secs(600)))
         .build()
         .new_agent()
@@ -149,20 +149,14 @@ fn get(agent: &ureq::Agent, url: &str, range: &str, requests: &mut u32) -> Resul
     bail!("{url}: {last} (after 4 attempts)")
 }
 
-/// `location` made absolute against `base` (a redirect may name a path).
-fn absolute(base: &str, location: &str) -> String {
-    if location.contains("://") {
-        return location.to_string();
-    }
-    let origin_end = base
-        .find("://")
-        .and_then(|i| base[i + 3..].find('/').map(|j| i + 3 + j))
-        .unwrap_or(base.len());
-    format!(
-        "{}/{}",
-        &base[..origin_end],
-        location.trim_start_matches('/')
-    )
+/// `location` resolved against `base` as RFC 3986 says (a redirect may
+/// name a path, a relative path or another host).
+fn absolute(base: &str, location: &str) -> Result<String> {
+    let base = url::Url::parse(base).with_context(|| format!("{base}: not a URL"))?;
+    let target = base
+        .join(location)
+        .with_context(|| format!("{base}: the redirect to {location:?} is not a URL"))?;
+    Ok(target.into())
 }
 
 fn refused(url: &str, a: &Answer) -> anyhow::Error {
@@ -195,7 +189,7 @@ pub fn fetch_checkpoint(url: &str, progress: &mut dyn FnMut(u64, Option<u64>)) -
         let Some(location) = first.location.clone() else {
             bail!("{url}: HTTP {} without a Location", first.status);
         };
-        source = absolute(url, &location);
+        source = absolute(url, &location)?;
         linked_etag = first.linked_etag.take();
         first = get(&agent, &source, &first_range_header(), &mut requests)?;
     }
@@ -282,15 +276,21 @@ mod tests {
 
     #[test]
     fn relative_redirects_keep_the_origin() {
+        let hub = "https://huggingface.co/a/b/resolve/main/f";
         assert_eq!(
-            absolute(
-                "https://huggingface.co/a/b/resolve/main/f",
-                "/api/resolve-cache/x"
-            ),
+            absolute(hub, "/api/resolve-cache/x").unwrap(),
             "https://huggingface.co/api/resolve-cache/x"
         );
         assert_eq!(
-            absolute("http://h/x", "https://cdn/y?s=1"),
+            absolute(hub, "g?x=1").unwrap(),
+            "https://huggingface.co/a/b/resolve/main/g?x=1"
+        );
+        assert_eq!(
+            absolute(hub, "//cdn.example/y").unwrap(),
+            "https://cdn.example/y"
+        );
+        assert_eq!(
+            absolute("http://h/x", "https://cdn/y?s=1").unwrap(),
             "https://cdn/y?s=1"
         );
     }

@@ -24,21 +24,30 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
 
 /// A TOML config for the stand-in's place, with quick retries.
 fn config(dir: &Path) -> PathBuf {
+    config_with(dir, "", "")
+}
+
+/// [`config`] with more `[limits]` keys and more tables.
+fn config_with(dir: &Path, limits: &str, tables: &str) -> PathBuf {
     write(
         dir,
         "curate.toml",
-        r#"
+        &format!(
+            r#"
 filter_pipeline = "mia_rural"
 [[places]]
 name = "Grand Junction"
 [limits]
 backoff_base_ms = 5
 backoff_max_ms = 50
-rates = { nominatim = 1000.0, overpass = 1000.0 }
+rates = {{ nominatim = 1000.0, overpass = 1000.0 }}
+{limits}
 [split]
 block_m = 60.0
 buffer_m = 0.0
-"#,
+{tables}
+"#
+        ),
     )
 }
 
@@ -117,25 +126,10 @@ fn the_summary_says_what_was_waited_for_and_what_waits_for_a_retry() {
     let token = write(&dir, "token", TOKEN);
     // Mapillary's windows as the stand-in keeps them: two requests per
     // half second; the config waits out half a second.
-    let cfg = write(
+    let cfg = config_with(
         &dir,
-        "curate.toml",
-        r#"
-filter_pipeline = "mia_rural"
-[[places]]
-name = "Grand Junction"
-[limits]
-backoff_base_ms = 5
-backoff_max_ms = 50
-max_attempts = 2
-rates = { nominatim = 1000.0, overpass = 1000.0 }
-windows_s = { tiles = 0.5, graph = 0.5 }
-[metadata]
-max_depth = 0
-[split]
-block_m = 60.0
-buffer_m = 0.0
-"#,
+        "max_attempts = 2\nwindows_s = { tiles = 0.5, graph = 0.5 }",
+        "[metadata]\nmax_depth = 0",
     );
     s.set_modes(mapit_standin::Modes {
         admission: mapit_standin::AdmissionModes {

@@ -365,7 +365,10 @@ impl ClientOptions {
             windows: l
                 .windows_s
                 .iter()
-                .map(|(s, w)| (*s, Duration::from_secs_f64(*w)))
+                .map(|(s, w)| {
+                    let w = Duration::try_from_secs_f64(*w).unwrap_or(LONGEST_WINDOW);
+                    (*s, w.min(LONGEST_WINDOW))
+                })
                 .collect(),
             slot_status: [(Service::Overpass, format!("{overpass}/status"))].into(),
             timeouts: [(Service::Overpass, overpass_timeout)].into(),
@@ -377,6 +380,11 @@ impl ClientOptions {
 /// How long a spent window stays closed when neither the server nor the
 /// configuration says: Mapillary's limits are per minute.
 pub const DEFAULT_WINDOW: Duration = Duration::from_secs(60);
+
+/// The longest a window is kept closed, whatever a server or the
+/// configuration says: no service names more than a day, and an absurd
+/// `Retry-After` must not overflow the clock arithmetic.
+const LONGEST_WINDOW: Duration = Duration::from_secs(7 * 86_400);
 
 impl Default for ClientOptions {
     fn default() -> Self {
@@ -660,7 +668,7 @@ impl Client {
     /// configured window.
     fn window_delay(&self, service: Service, retry_after_s: Option<f64>) -> Duration {
         if let Some(s) = retry_after_s {
-            return Duration::from_secs_f64(s);
+            return Duration::try_from_secs_f64(s).unwrap_or(LONGEST_WINDOW);
         }
         let window = self
             .options
@@ -696,7 +704,7 @@ impl Client {
     /// already set), counting the wall time added.
     fn close_window(&self, service: Service, d: Duration) {
         let now = Instant::now();
-        let until = now + d;
+        let until = now + d.min(LONGEST_WINDOW);
         let mut c = self.closed_until[service.index()]
             .lock()
             .unwrap_or_else(|p| p.into_inner());
@@ -975,6 +983,25 @@ mod tests {
         // A shard of four takes a quarter of the job's rates.
         let shard = ClientOptions::for_job(&c, 4.0);
         assert_eq!(shard.rates[&Service::Graph] * 4.0, o.rates[&Service::Graph]);
+    }
+
+    #[test]
+    fn a_retry_after_is_honoured_in_full() {
+        // Past the backoff cap (60 s), and past the configured window: the
+        // server's word counts. An absurd one is bounded, not a panic.
+        let stop = Arc::new(AtomicBool::new(false));
+        let mut o = ClientOptions::default();
+        o.windows.insert(Service::Graph, Duration::from_secs(5));
+        let c = Client::new(o, stop);
+        assert_eq!(
+            c.window_delay(Service::Graph, Some(90.0)),
+            Duration::from_secs(90)
+        );
+        assert_eq!(c.window_delay(Service::Graph, None), Duration::from_secs(5));
+        assert_eq!(c.window_delay(Service::Cdn, None), DEFAULT_WINDOW);
+        assert_eq!(c.window_delay(Service::Graph, Some(1e300)), LONGEST_WINDOW);
+        c.close_window(Service::Graph, Duration::MAX);
+        assert!(c.waited()[&Service::Graph] <= LONGEST_WINDOW);
     }
 
     #[test]

@@ -109,6 +109,12 @@ pub enum EngineError {
 }
 
 impl EngineError {
+    /// Whether a later run may succeed where this failed: a request whose
+    /// failure was transient (its item is recorded for a retry).
+    pub fn is_transient(&self) -> bool {
+        matches!(self, EngineError::Http(h) if h.is_transient())
+    }
+
     /// Whether the whole run must stop (not just the current place).
     pub fn is_fatal(&self) -> bool {
         matches!(
@@ -1004,8 +1010,6 @@ impl Drop for RequestLog {
     }
 }
 
-/// An error whose text cannot hold the token (it is rebuilt as a
-/// [`EngineError::Place`]-like message where it did).
 /// The public Overpass instances' operators ask for no parallel workers,
 /// and N shards are N clients at once: a sharded job's BEV stage must use
 /// an Overpass of its own.
@@ -1026,6 +1030,8 @@ fn refuse_parallel_public_overpass(
     Ok(())
 }
 
+/// An error whose text cannot hold the token (it is rebuilt as a
+/// [`EngineError::Place`]-like message where it did).
 fn redact_error(e: EngineError, r: &http::Redactor) -> EngineError {
     let text = e.to_string();
     let clean = r.apply(&text);

@@ -108,25 +108,12 @@ impl fmt::Display for Scalar {
 }
 
 /// The settings of a checkpoint's `hyper_parameters` that mapit depends on,
-/// those the checkpoint names (with a value other than `None`).
+/// those the checkpoint names (with a value other than `None`): an index
+/// into `SETTINGS` and the value.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct HyperParameters {
-    values: Vec<(&'static str, Scalar)>,
+    values: Vec<(usize, Scalar)>,
 }
-
-/// The settings read, as paths in MIA's training config.
-const SETTINGS: [&str; 10] = [
-    "model.num_classes",
-    "model.latent_dim",
-    "model.num_scale_bins",
-    "model.z_max",
-    "model.x_max",
-    "model.pixel_per_meter",
-    "data.resize_image",
-    "data.pad_to_square",
-    "data.rectify_pitch",
-    "data.gravity_align",
-];
 
 /// What mapit runs for a setting, in the checkpoint's terms.
 enum Expected {
@@ -134,6 +121,31 @@ enum Expected {
     Number(f32),
     Flag(bool),
 }
+
+/// What mapit runs for a setting, from the architecture (the tensor
+/// shapes) and the preprocessing.
+type Runs = fn(&MapperConfig, &PreprocessOptions) -> Expected;
+
+/// The settings read, as paths in MIA's training config, each with the
+/// value mapit runs (gravity alignment is always on).
+const SETTINGS: [(&str, Runs); 10] = [
+    ("model.num_classes", |c, _| {
+        Expected::Count(c.decoder.num_classes)
+    }),
+    ("model.latent_dim", |c, _| Expected::Count(c.latent_dim)),
+    ("model.num_scale_bins", |c, _| {
+        Expected::Count(c.num_scale_bins)
+    }),
+    ("model.z_max", |c, _| Expected::Number(c.bev.z_max)),
+    ("model.x_max", |c, _| Expected::Number(c.bev.x_max)),
+    ("model.pixel_per_meter", |c, _| {
+        Expected::Number(c.bev.pixels_per_meter)
+    }),
+    ("data.resize_image", |_, o| Expected::Count(o.target_size)),
+    ("data.pad_to_square", |_, o| Expected::Flag(o.pad_to_square)),
+    ("data.rectify_pitch", |_, o| Expected::Flag(o.rectify_pitch)),
+    ("data.gravity_align", |_, _| Expected::Flag(true)),
+];
 
 impl HyperParameters {
     /// Reads the settings from a checkpoint's unpickled root (the dict
@@ -144,9 +156,10 @@ impl HyperParameters {
         };
         let values = SETTINGS
             .iter()
-            .filter_map(|path| {
+            .enumerate()
+            .filter_map(|(i, (path, _))| {
                 let node = path.split('.').try_fold(hp.clone(), |n, k| child(&n, k))?;
-                Some((*path, Scalar::from_value(&leaf(&node))?))
+                Some((i, Scalar::from_value(&leaf(&node))?))
             })
             .collect();
         Self { values }
@@ -166,24 +179,12 @@ impl HyperParameters {
         options: &PreprocessOptions,
     ) -> Result<(), HyperParameterMismatch> {
         let mut wrong = Vec::new();
-        for (setting, found) in &self.values {
+        for (i, found) in &self.values {
             if found.is_unresolved() {
                 continue;
             }
-            let expected = match *setting {
-                "model.num_classes" => Expected::Count(config.decoder.num_classes),
-                "model.latent_dim" => Expected::Count(config.latent_dim),
-                "model.num_scale_bins" => Expected::Count(config.num_scale_bins),
-                "model.z_max" => Expected::Number(config.bev.z_max),
-                "model.x_max" => Expected::Number(config.bev.x_max),
-                "model.pixel_per_meter" => Expected::Number(config.bev.pixels_per_meter),
-                "data.resize_image" => Expected::Count(options.target_size),
-                "data.pad_to_square" => Expected::Flag(options.pad_to_square),
-                "data.rectify_pitch" => Expected::Flag(options.rectify_pitch),
-                "data.gravity_align" => Expected::Flag(true),
-                _ => continue,
-            };
-            let (same, mapit) = match expected {
+            let (setting, runs) = SETTINGS[*i];
+            let (same, mapit) = match runs(config, options) {
                 Expected::Count(n) => (*found == Scalar::Int(n as i64), n.to_string()),
                 Expected::Number(x) => (
                     found.as_f64() == Some(f64::from(x)),
@@ -193,7 +194,7 @@ impl HyperParameters {
             };
             if !same {
                 wrong.push(Disagreement {
-                    setting: (*setting).to_string(),
+                    setting: setting.to_string(),
                     checkpoint: found.to_string(),
                     mapit,
                 });

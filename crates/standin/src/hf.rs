@@ -148,7 +148,3 @@ pub(crate) fn cdn_headers(r: &mut Response, bytes: &[u8], file: &str) {
 pub(crate) fn refuses_preflight(state: &State, req: &Request) -> bool {
     req.path.starts_with(CDN_PREFIX) && state.modes.lock().expect("modes").hf == HfMode::Strict
 }
-
-/// The refusal: 403 without any CORS header.
-pub(crate) const PREFLIGHT_REFUSAL: &str =
-    "HTTP/1.1 403 Forbidden\r\nContent-Type: text/plain\r\nContent-Length: 9\r\n\r\nForbidden";

@@ -39,6 +39,10 @@ pub(crate) struct Response {
     /// The `Content-Length` of an answer to HEAD (the body is empty, the
     /// length that of the GET's); `None`: the body's.
     pub head_length: Option<u64>,
+    /// Whether the CORS headers are sent: every service sends them, but a
+    /// proxy's error page or a CDN's refused preflight does not (a browser
+    /// then sees only a failed fetch).
+    pub cors: bool,
 }
 
 impl Response {
@@ -49,7 +53,14 @@ impl Response {
             body,
             headers: Vec::new(),
             head_length: None,
+            cors: true,
         }
+    }
+
+    /// The same answer without CORS headers.
+    pub fn without_cors(mut self) -> Response {
+        self.cors = false;
+        self
     }
     pub fn json(status: u16, body: impl Into<Vec<u8>>) -> Response {
         Response::new(status, "application/json", body.into())
@@ -74,7 +85,9 @@ pub(crate) fn reason(status: u16) -> &'static str {
         404 => "Not Found",
         416 => "Range Not Satisfiable",
         429 => "Too Many Requests",
+        406 => "Not Acceptable",
         500 => "Internal Server Error",
+        504 => "Gateway Time-out",
         _ => "Status",
     }
 }
@@ -190,11 +203,12 @@ pub(crate) fn write_response(out: &mut impl Write, r: &Response, close: bool) ->
         .map(|(k, v)| format!("{k}: {v}\r\n"))
         .collect();
     let head = format!(
-        "HTTP/1.1 {} {}\r\nContent-Type: {}\r\nContent-Length: {}\r\n{CORS}{extra}{}\r\n",
+        "HTTP/1.1 {} {}\r\nContent-Type: {}\r\nContent-Length: {}\r\n{}{extra}{}\r\n",
         r.status,
         reason(r.status),
         r.content_type,
         r.head_length.unwrap_or(r.body.len() as u64),
+        if r.cors { CORS } else { "" },
         if close { "Connection: close\r\n" } else { "" }
     );
     out.write_all(head.as_bytes())

@@ -27,7 +27,8 @@ pub(crate) fn serve_connection(stream: TcpStream, state: &State) {
             // every Graph and tile request has one). It is no request to
             // the service: it neither counts nor consumes a fault.
             if crate::hf::refuses_preflight(state, &req) {
-                let _ = out.write_all(crate::hf::PREFLIGHT_REFUSAL.as_bytes());
+                let refusal = Response::text(403, "Forbidden").without_cors();
+                write_response(&mut out, &refusal, true);
                 break;
             }
             if !write_preflight(&mut out, close) || close {
@@ -102,19 +103,17 @@ pub(crate) fn serve_connection(stream: TcpStream, state: &State) {
                 &admission::overpass_remark(admission::OOM_REMARK),
                 close,
             ),
-            Some(Fault::GatewayTimeout) => {
-                // From a proxy in front of the service: no CORS headers.
-                let body = "<html><head><title>504 Gateway Time-out</title></head><body><center><h1>504 Gateway Time-out</h1></center><hr><center>nginx</center></body></html>\n";
-                let head = format!(
-                    "HTTP/1.1 504 Gateway Time-out\r\nContent-Type: text/html\r\nContent-Length: {}\r\n{}\r\n",
-                    body.len(),
-                    if close { "Connection: close\r\n" } else { "" }
-                );
-                out.write_all(head.as_bytes())
-                    .and_then(|_| out.write_all(body.as_bytes()))
-                    .and_then(|_| out.flush())
-                    .is_ok()
-            }
+            // From a proxy in front of the service: no CORS headers.
+            Some(Fault::GatewayTimeout) => write_response(
+                &mut out,
+                &Response::new(
+                    504,
+                    "text/html",
+                    b"<html><head><title>504 Gateway Time-out</title></head><body><center><h1>504 Gateway Time-out</h1></center><hr><center>nginx</center></body></html>\n".to_vec(),
+                )
+                .without_cors(),
+                close,
+            ),
             Some(Fault::Truncated) => {
                 // Promise at least one byte more than is sent, so even an
                 // empty answer arrives truncated.

@@ -259,7 +259,7 @@ pub(crate) fn run(
             Ok(d) => d,
             Err(e) if e.is_fatal() => return Err(e),
             Err(e) => {
-                let transient = matches!(&e, EngineError::Http(h) if h.is_transient());
+                let transient = e.is_transient();
                 for v in &todo {
                     failed += 1;
                     dir.record_failure(

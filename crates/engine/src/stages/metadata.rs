@@ -322,7 +322,7 @@ pub(crate) fn run(
                     // Given up on for now: the cell's points are fetched one
                     // by one below, and the next run searches it again.
                     failed_cells += 1;
-                    let transient = matches!(&e, EngineError::Http(h) if h.is_transient());
+                    let transient = e.is_transient();
                     dir.record_failure(
                         ctx,
                         Stage::Metadata,
@@ -383,7 +383,7 @@ pub(crate) fn run(
             Some(Err(e)) if e.is_fatal() => return Err(e),
             Some(Err(e)) => {
                 failed += 1;
-                let transient = matches!(&e, EngineError::Http(h) if h.is_transient());
+                let transient = e.is_transient();
                 dir.record_failure(ctx, Stage::Metadata, id, &e.to_string(), transient)?;
             }
         }

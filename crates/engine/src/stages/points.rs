@@ -251,7 +251,7 @@ pub(crate) fn run(
             Some(Err(e)) if e.is_fatal() => return Err(e),
             Some(Err(e)) => {
                 failed += 1;
-                let transient = matches!(&e, EngineError::Http(h) if h.is_transient());
+                let transient = e.is_transient();
                 dir.record_failure(ctx, Stage::Points, &tile.key(), &e.to_string(), transient)?;
             }
         }
