@@ -15,8 +15,9 @@ use mapit_mapillary::pair::{self, PairPose, Verdict, VERDICT_FIELDS};
 use mapit_photo::Rgb8Image;
 use serde::Deserialize;
 
-/// MIA's image size: the longer side of the undistorted photo.
-pub const MAX_SIDE: u32 = 512;
+/// MIA's image size: the longer side of the undistorted photo, the model's
+/// input size.
+pub const MAX_SIDE: u32 = mapit_mapper::INPUT_SIZE as u32;
 
 /// Fields the page asks the Graph API for: every field `mapit curate`'s
 /// filters read, so the page judges an image as the dataset would.

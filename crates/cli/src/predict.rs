@@ -47,7 +47,7 @@ pub struct PredictArgs {
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub pitch: f64,
     /// Long side after resizing, in pixels (MIA trains and tests at 512).
-    #[arg(long, default_value_t = 512)]
+    #[arg(long, default_value_t = mapit_mapper::INPUT_SIZE)]
     pub resize: usize,
     /// Where to compute.
     #[arg(long, value_enum, default_value = "cpu")]

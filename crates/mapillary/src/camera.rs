@@ -26,9 +26,6 @@ use mapit_photo::{PhotoError, Rgb8Image};
 use crate::graph::ImageEntity;
 use crate::projection::{OutOfBounds, Projection};
 
-/// MIA's `max_image_size`.
-pub const MIA_MAX_IMAGE_SIZE: u32 = 512;
-
 /// A camera that cannot be built or used; each variant names the cause.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CameraError {

@@ -62,6 +62,7 @@ pub use cpu::{CpuBackend, ForwardError, Prediction, Stage};
 pub use hparams::{Disagreement, HyperParameterMismatch, HyperParameters};
 pub use preprocess::{
     preprocess, Camera, Gravity, ModelCamera, PreprocessError, PreprocessOptions, Preprocessed,
+    INPUT_SIZE,
 };
 pub use ranged::RangedCheckpoint;
 pub use safetensors::StoreAs;

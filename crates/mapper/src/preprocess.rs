@@ -85,10 +85,16 @@ pub struct Gravity {
     pub pitch: f64,
 }
 
+/// The side of the square the network is trained and tested on (MIA's
+/// `resize_image` and `max_image_size`): the photo's long side is resized
+/// to it and the short side padded to it.
+pub const INPUT_SIZE: usize = 512;
+
 /// Options of [`preprocess`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct PreprocessOptions {
-    /// Long side after resizing, and the side of the padded square (512).
+    /// Long side after resizing, and the side of the padded square
+    /// ([`INPUT_SIZE`]).
     pub target_size: usize,
     /// Pad to `target_size × target_size` (MIA's training distribution).
     pub pad_to_square: bool,
@@ -99,7 +105,7 @@ pub struct PreprocessOptions {
 impl Default for PreprocessOptions {
     fn default() -> Self {
         Self {
-            target_size: 512,
+            target_size: INPUT_SIZE,
             pad_to_square: true,
             rectify_pitch: true,
         }

@@ -43,7 +43,7 @@ pub(crate) fn show_photo(
             return;
         }
     };
-    let scale = 512.0 / p.image.width.max(p.image.height) as f64;
+    let scale = crate::photo::MAX_SIDE as f64 / p.image.width.max(p.image.height) as f64;
     let (w, h) = (
         (p.image.width as f64 * scale).round() as usize,
         (p.image.height as f64 * scale).round() as usize,
