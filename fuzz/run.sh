@@ -20,11 +20,9 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 
-if [ -n "${CARGO_TARGET_DIR:-}" ]; then
-  export CARGO_TARGET_DIR="${CARGO_TARGET_DIR}-fuzz"
-else
-  export CARGO_TARGET_DIR="$HOME/.cache/mapit/target-fuzz"
-fi
+. ../scripts/target-dirs.sh
+CARGO_TARGET_DIR=$(fuzz_target_dir)
+export CARGO_TARGET_DIR
 
 # What each run may use: an input that makes a reader allocate more than
 # this, or take longer than this, is a crash. Length fields must be checked

@@ -20,6 +20,7 @@ cd "$(dirname "$0")/.."
 t0=$SECONDS
 step() { echo "== [$((SECONDS - t0)) s] $*"; }
 step "installing what is missing"
+. scripts/target-dirs.sh
 
 # The build tools of the fuzz targets (cargo-fuzz) and of the browser app
 # (trunk, wasm-bindgen-cli) take minutes to compile and need nothing from
@@ -77,10 +78,15 @@ if ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
   export MAPIT_REQUIRE_GPU=1
 fi
 
-# Lint gates first: they are quick and fail fast.
-step "cargo fmt --check (workspace and web/)"
+# Lint gates first: they take minutes, the tests below most of an hour, so
+# a lint error fails early.
+step "cargo fmt --check (workspace, web/ and fuzz/)"
 cargo fmt --all --check
 (cd web && cargo fmt --check)
+(cd fuzz && cargo fmt --check)
+# No module of any crate, or of the app, imports one that imports it back.
+step "import cycles (scripts/import-cycles.py)"
+python3 scripts/import-cycles.py crates/*/src web/src
 
 # The sans-I/O crates must compile for the browser (a check: the app's
 # own build in tests/web/run.sh links them for wasm32 for real).
@@ -90,30 +96,46 @@ cargo check --locked --target wasm32-unknown-unknown \
 cargo check --locked --target wasm32-unknown-unknown -p mapit-mapper --no-default-features
 cargo check --locked --target wasm32-unknown-unknown -p mapit-mapper --no-default-features --features wgpu
 
-step "cargo test (workspace, all targets)"
-cargo test --locked --workspace --all-targets
-step "doctests"
-cargo test --locked --workspace --doc
+# Without the `fixtures` feature: the binary mapit ships is linted as it
+# ships (the tests below build it with the feature).
 step "clippy (workspace)"
 cargo clippy --locked --workspace --all-targets --quiet -- -D warnings
+# The app, for the browser target it ships on (all targets, so its tests
+# are linted too). It is its own cargo workspace with its own build folder.
+step "clippy (browser app, wasm32)"
+(cd web && CARGO_TARGET_DIR="$(web_target_dir)" \
+  cargo clippy --locked --target wasm32-unknown-unknown --all-targets --quiet -- -D warnings)
+# The fuzz targets are a workspace of their own too; stable clippy checks
+# them (only their build for libFuzzer needs nightly).
+step "clippy (fuzz targets)"
+(cd fuzz && CARGO_TARGET_DIR="$(fuzz_target_dir)" \
+  cargo clippy --locked --all-targets --quiet -- -D warnings)
 # Crate docs are part of the product: broken links fail the build.
 step "cargo doc"
 RUSTDOCFLAGS="-D warnings" cargo doc --locked --no-deps --workspace --quiet
 
+# One build of everything, `mapit` included: with the `fixtures` feature
+# (`mapit fixtures serve`, the local stand-in), as the Slurm, Kubernetes,
+# S3 and browser tests below need it. The doctests reuse the same build.
+step "cargo test (workspace, all targets)"
+cargo test --locked --workspace --all-targets --features mapit-cli/fixtures
+step "doctests"
+cargo test --locked --workspace --doc --features mapit-cli/fixtures
+export MAPIT_BIN="${CARGO_TARGET_DIR:-$PWD/target}/debug/mapit"
+
 # The sharded job on a real one-node Slurm cluster: set-up, a 3-task array
 # and the finalize job, compared with one unsharded run.
 step "Slurm: deploy/slurm against the stand-in (tests/slurm/run.sh)"
-cargo build --locked -p mapit-cli --features fixtures
-./tests/slurm/run.sh "${CARGO_TARGET_DIR:-target}/debug/mapit"
+./tests/slurm/run.sh "$MAPIT_BIN"
 # Kubernetes without a cluster: the manifests against the API schema, and
 # the Jobs' own arguments run here for every completion index.
 step "Kubernetes: deploy/k8s checked and dry-run (tests/k8s/check.py)"
-python3 tests/k8s/check.py "${CARGO_TARGET_DIR:-target}/debug/mapit"
+python3 tests/k8s/check.py "$MAPIT_BIN"
 # The same job into an S3-compatible store (moto's server), one shard killed
 # with SIGKILL and taken over from a fresh work folder: object by object the
 # files of one run on disk.
 step "object store: shards into s3:// (tests/s3/check.py)"
-python3 tests/s3/check.py "${CARGO_TARGET_DIR:-target}/debug/mapit"
+python3 tests/s3/check.py "$MAPIT_BIN"
 
 # Every hand-written reader runs under libFuzzer from its committed corpus
 # (nightly, for the fuzz targets only): a new panic fails CI.

@@ -4,12 +4,16 @@
 // would mean escaped text ran as script), failed request, HTTP error,
 // broken image or link to a missing file.
 //
-//   node tests/site/check-site.mjs --site DIR [--screenshots DIR]
+//   node tests/site/check-site.mjs --site DIR [--root DIR] [--screenshots DIR]
 //
 // The site is served from a tiny static server on 127.0.0.1 below /site/,
 // so app links to an app published beside the site (`--app-url
 // '../app/index.html#image={id}'`) resolve to /app/ and are checked for
 // their form only; an app copied in with `--app` is crawled as site pages.
+// With --root (a site made with `mapit site --link-dataset`, inside or
+// beside its dataset), that folder is served instead, the site at its
+// place in it, so the pages' links to the dataset's photos and masks are
+// followed and must name files of the dataset.
 // The overview, a gallery, a sample and the map are then opened again from
 // file://. The map is checked three ways: as this browser starts (WebGL or
 // not), with WebGL taken away (the SVG fallback must show), and in a
@@ -27,7 +31,7 @@ import os from 'node:os';
 import path from 'node:path';
 import { pathToFileURL } from 'node:url';
 
-const PREFIX = '/site/';
+let PREFIX = '/site/';
 const MIME = {
   '.html': 'text/html; charset=utf-8',
   '.css': 'text/css; charset=utf-8',
@@ -51,16 +55,23 @@ const BASE_ARGS = [
 ];
 
 function parseArgs(argv) {
-  const out = { site: null, screenshots: null, chromium: process.env.CHROMIUM || '/usr/bin/chromium' };
+  const out = { site: null, root: null, screenshots: null, chromium: process.env.CHROMIUM || '/usr/bin/chromium' };
   for (let i = 0; i < argv.length; i++) {
     const a = argv[i];
     if (a === '--site') out.site = argv[++i];
+    else if (a === '--root') out.root = argv[++i];
     else if (a === '--screenshots') out.screenshots = argv[++i];
     else if (a === '--chromium') out.chromium = argv[++i];
     else throw new Error(`unknown argument ${a}`);
   }
-  if (!out.site) throw new Error('usage: check-site.mjs --site DIR [--screenshots DIR] [--chromium PATH]');
+  if (!out.site) throw new Error('usage: check-site.mjs --site DIR [--root DIR] [--screenshots DIR] [--chromium PATH]');
   out.site = path.resolve(out.site);
+  if (out.root) {
+    out.root = path.resolve(out.root);
+    const rel = path.relative(out.root, out.site);
+    if (rel.startsWith('..') || path.isAbsolute(rel)) throw new Error(`--root ${out.root} does not hold the site ${out.site}`);
+    PREFIX = '/' + rel.split(path.sep).filter(Boolean).map(encodeURIComponent).join('/') + '/';
+  }
   return out;
 }
 
@@ -78,9 +89,22 @@ function fileOf(root, pathname) {
   return file.startsWith(root + path.sep) ? file : null;
 }
 
-function serve(root) {
+/** The file of the served folder (--root) a path names, or null outside it. */
+function servedFile(opts, pathname) {
+  if (!opts.root) return fileOf(opts.site, pathname);
+  let rel;
+  try {
+    rel = decodeURIComponent(pathname.slice(1));
+  } catch {
+    return null;
+  }
+  const file = path.resolve(opts.root, rel);
+  return file.startsWith(opts.root + path.sep) ? file : null;
+}
+
+function serve(opts) {
   const server = http.createServer((req, res) => {
-    const file = fileOf(root, new URL(req.url, 'http://127.0.0.1').pathname);
+    const file = servedFile(opts, new URL(req.url, 'http://127.0.0.1').pathname);
     if (!file) {
       res.writeHead(404).end();
       return;
@@ -171,10 +195,10 @@ async function main() {
   const opts = parseArgs(process.argv.slice(2));
   const problems = [];
   const note = (where, list) => list.forEach((e) => problems.push(`${where}: ${e}`));
-  const { server, origin } = await serve(opts.site);
+  const { server, origin } = await serve(opts);
   const base = origin + PREFIX;
   const launched = [];
-  const counts = { http: 0, file: 0, links: 0, images: 0, external: 0, app: 0 };
+  const counts = { http: 0, file: 0, links: 0, images: 0, external: 0, app: 0, dataset: 0 };
   let mode = 'unknown';
   let webglMode = 'unknown';
   try {
@@ -208,6 +232,11 @@ async function main() {
             seen.add(target);
             queue.push(target);
           }
+        } else if (opts.root && u.origin === origin) {
+          // A link from the site to its dataset's files (--link-dataset).
+          counts.dataset++;
+          const file = servedFile(opts, u.pathname);
+          if (!file || !fs.existsSync(file)) errors.push(`link to a missing file of the dataset: ${href}`);
         } else if (u.origin === origin && u.pathname.startsWith('/app/')) {
           counts.app++;
           if (u.pathname !== '/app/index.html' || !/^#image=./.test(u.hash)) errors.push(`odd app link: ${href}`);
@@ -255,7 +284,8 @@ async function main() {
       if (rel === 'map.html') await mapMode(page);
       for (const href of info.links) {
         const u = new URL(href);
-        if (u.protocol === 'file:' && u.pathname.startsWith(pathToFileURL(opts.site).pathname + '/') && !fs.existsSync(decodeURIComponent(u.pathname))) {
+        const within = pathToFileURL(opts.root || opts.site).pathname + '/';
+        if (u.protocol === 'file:' && u.pathname.startsWith(within) && !fs.existsSync(decodeURIComponent(u.pathname))) {
           errors.push(`link to a missing file: ${href}`);
         }
       }
@@ -293,7 +323,7 @@ async function main() {
   }
   console.log(
     `site check: ${counts.http} pages over HTTP, ${counts.file} from file://, ${counts.links} links `
-    + `(${counts.external} to other hosts, ${counts.app} to the app), ${counts.images} images; `
+    + `(${counts.external} to other hosts, ${counts.app} to the app, ${counts.dataset} to the dataset), ${counts.images} images; `
     + `map as launched: ${mode}, with SwiftShader WebGL: ${webglMode}`,
   );
   if (opts.screenshots) console.log(`screenshots in ${opts.screenshots}`);

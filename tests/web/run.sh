@@ -9,29 +9,30 @@
 # cores with their own release profiles; scripts/web-tools.sh builds them
 # faster) and wasm-bindgen-cli 0.2.130 (it must equal web/Cargo.toml's
 # pin), both from crates.io into ~/.cargo/bin; playwright-core from npm.
-# Needs the `mapit` binary of the workspace build (target/debug/mapit).
+# Needs the `mapit` binary with the `fixtures` feature: $MAPIT_BIN, which
+# tests/run.sh exports after its one workspace build; run alone, this
+# script builds it. The app's lints run with the other lint gates in
+# tests/run.sh, before the long tests.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 export PATH="$HOME/.cargo/bin:$PATH"
 
 . scripts/web-tools.sh
+. scripts/target-dirs.sh
 web_tools_install
 npm ci --prefix tests/web --no-audit --no-fund --loglevel=error
 
-root_target="${CARGO_TARGET_DIR:-$PWD/target}"
 # The e2e test drives `mapit fixtures serve`, which only builds with the
 # `fixtures` feature (the shipped binary does not link the stand-in).
-cargo build --locked -p mapit-cli --features fixtures
-# The app is its own cargo workspace; its build products live apart from
-# the root workspace's (next to them when CI keeps those outside the clone).
-export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:+$CARGO_TARGET_DIR-web}"
-[ -n "$CARGO_TARGET_DIR" ] || export CARGO_TARGET_DIR="$PWD/web/target"
+if [ -z "${MAPIT_BIN:-}" ]; then
+  cargo build --locked -p mapit-cli --features fixtures
+  MAPIT_BIN="${CARGO_TARGET_DIR:-$PWD/target}/debug/mapit"
+fi
+# The app is its own cargo workspace (scripts/target-dirs.sh).
+CARGO_TARGET_DIR=$(web_target_dir)
+export CARGO_TARGET_DIR
 
 (cd web && cargo test --locked)
-# Lint gate for the app, for the browser target it ships on (all targets,
-# so its tests are linted too; a native pass would check the same code a
-# second time).
-(cd web && cargo clippy --locked --target wasm32-unknown-unknown --all-targets --quiet -- -D warnings)
 # Component tests in the browser (web/tests/browser.rs): wasm-bindgen-test
 # through Debian's chromedriver; web/webdriver.json carries Chromium's flags.
 (cd web && CHROMEDRIVER="$(command -v chromedriver)" \
@@ -41,7 +42,7 @@ trunk --config trunk.toml build --release
 
 node tests/web/e2e.mjs \
   --dist dist \
-  --mapit "$root_target/debug/mapit" \
+  --mapit "$MAPIT_BIN" \
   --fixtures tests/fixtures \
   --weights crates/mapper/tests/golden/weights.safetensors \
   --checkpoint crates/mapper/tests/golden/weights_trained.ckpt \

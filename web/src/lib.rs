@@ -14,8 +14,10 @@
 //! What they use: `config` (services, remembered settings), `net` (fetch),
 //! `services` (Mapillary, Overpass, Nominatim calls and their messages),
 //! `photo` (entity/sample → undistorted photo + camera + pose), `city`
-//! (OSM → renderer), `model` (weights: download, ranges, cache), `worker`
-//! (Mapper in a Web Worker, WebGPU or CPU), `draw` (canvases),
+//! (OSM → renderer), `model` (Mapper from the page: its input, the load
+//! generation), `worker` (Mapper in a Web Worker, WebGPU or CPU: the
+//! messages, the worker's side, the page's side), `weights` (the worker's
+//! download of the weights: ranges, Cache API), `draw` (canvases),
 //! `map` (MapLibre), `state` (URL hash). Everything reaches the DOM as
 //! Leptos text nodes or attributes, never as HTML.
 
@@ -32,6 +34,7 @@ pub mod photo;
 pub mod services;
 pub mod state;
 mod view;
+pub mod weights;
 pub mod worker;
 
 /// The Mapper worker's entry point (the binary `mapit-worker`).

@@ -16,7 +16,7 @@ use mapit_core::{BevMask, Pose};
 use mapit_dataset::layout::{mask_file, MaskFormat, MaskKind};
 use rayon::prelude::*;
 
-use crate::{fsio, poses, Verbosity};
+use crate::{fsio, poses, verbosity::Verbosity};
 
 /// Arguments of `mapit bev`.
 #[derive(Args, Debug)]

@@ -8,10 +8,11 @@ use std::sync::{Arc, Mutex};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use mapit_dataset::layout::{self, curate};
 use mapit_engine::{Config, Engine, Mode, Progress, RunOptions, ShardSpec, Stage};
 use mapit_mapillary::request::Token;
 
-use crate::Verbosity;
+use crate::verbosity::Verbosity;
 
 /// Arguments of `mapit curate`.
 #[derive(Args, Debug)]
@@ -169,20 +170,18 @@ impl Progress for Bars {
 }
 
 /// The outputs a run never reads back whole, left in the store: photos,
-/// masks, OSM extracts (`<place>/<folder>/…`).
+/// masks, OSM extracts (`<place>/<folder>/…`, [`layout::BULK_DIRS`]).
 fn is_large_output(key: &str) -> bool {
     let mut parts = key.split('/');
     let (_place, folder) = (parts.next(), parts.next());
-    matches!(
-        folder,
-        Some("images" | "semantic_masks" | "flood_fill" | "osm_cache")
-    ) && parts.next().is_some()
+    folder.is_some_and(|f| layout::BULK_DIRS.contains(&f)) && parts.next().is_some()
 }
 
 /// A stage-6 view record (`<place>/cache/views/<id>.json`).
 fn is_view_record(key: &str) -> bool {
     let parts: Vec<&str> = key.split('/').collect();
-    matches!(parts.as_slice(), [_, "cache", "views", _])
+    matches!(parts.as_slice(), [_, cache, views, _]
+        if *cache == curate::CACHE_DIR && *views == curate::VIEW_RECORDS_DIR)
 }
 
 /// `~/.cache/mapit/work/<store>/<part>`: a folder per store and part of
@@ -319,7 +318,7 @@ pub fn run(args: CurateArgs, v: Verbosity) -> Result<bool> {
                 p.name,
                 p.failed,
                 p.to_retry,
-                p.dir.join("failed.jsonl").display()
+                p.dir.join(curate::FAILED_FILE).display()
             );
         }
         if !v.quiet {

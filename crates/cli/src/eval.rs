@@ -25,7 +25,7 @@ use mapit_dataset::mask;
 use serde::Serialize;
 
 use crate::dataset_walk::{find_mask, ReadSummary};
-use crate::{fsio, Verbosity};
+use crate::{fsio, verbosity::Verbosity};
 
 /// Arguments of `mapit eval`.
 #[derive(Args, Debug)]

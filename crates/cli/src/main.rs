@@ -9,6 +9,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+use verbosity::Verbosity;
+
 mod bev_cmd;
 mod curate_cmd;
 mod dataset_walk;
@@ -25,7 +27,9 @@ mod poses;
 mod predict;
 mod site_cmd;
 mod stats_cmd;
+mod verbosity;
 mod weights_cmd;
+mod weights_file;
 
 /// Bird's-eye-view map data from OpenStreetMap and street photos.
 #[derive(Parser, Debug)]
@@ -72,15 +76,6 @@ enum Command {
         #[arg(default_value = "mapit")]
         name: String,
     },
-}
-
-/// How chatty a command should be.
-#[derive(Clone, Copy, Debug)]
-pub struct Verbosity {
-    /// No progress bars or summaries.
-    pub quiet: bool,
-    /// Extra detail level.
-    pub verbose: u8,
 }
 
 fn print_style(name: &str) -> anyhow::Result<bool> {

@@ -12,7 +12,7 @@ use mapit_mapper::{preprocess, Camera, CpuBackend, Gravity, PreprocessOptions, T
 use mapit_photo::orient::orient_pinhole;
 use mapit_photo::Orientation;
 
-use crate::{fsio, image_io, Verbosity};
+use crate::{fsio, image_io, verbosity::Verbosity, weights_file};
 
 /// Compute backend.
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -148,12 +148,15 @@ pub fn run(args: PredictArgs, v: Verbosity) -> Result<bool> {
         })?
         .to_string();
     let t0 = Instant::now();
-    let bytes = fsio::read(&args.weights)?;
-    let weights =
-        Weights::from_bytes(&bytes).with_context(|| format!("{}", args.weights.display()))?;
-    crate::weights_cmd::warn_ignored(&args.weights.display().to_string(), &weights);
-    drop(bytes);
-    let model = Model::new(&weights, args.backend)?;
+    let loaded = weights_file::load(&args.weights)?;
+    crate::weights_cmd::warn_ignored(&args.weights.display().to_string(), &loaded.weights);
+    if v.verbose > 0 && !v.quiet {
+        eprintln!("{}: {}", args.weights.display(), loaded.summary());
+    }
+    let model = Model::new(&loaded.weights, args.backend)?;
+    // The backends hold their own (packed or uploaded) copies: the mapping
+    // can go.
+    drop(loaded);
     let t_load = t0.elapsed();
     let photo = image_io::decode(&args.image)?;
     let (_, [fx, fy, cx, cy]) = orient_pinhole(photo.orientation, photo.stored_size, args.camera);

@@ -3,23 +3,23 @@
 //! flood_fill/, images/, image_metadata_filtered_processed.parquet}`; the
 //! names are `mapit-dataset`'s, the walk is [`crate::dataset_walk`]'s).
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
 use mapit_core::{BevClass, BevMask, LatLon, LocalFrame, VisibilityMask};
-use mapit_dataset::dump::python_json_to_json;
+use mapit_dataset::dump::{python_json_to_json, View};
 use mapit_dataset::layout::{curate, MaskKind, Place, TableFile};
 use mapit_dataset::mask;
-use mapit_dataset::tables::parse_metadata;
+use mapit_dataset::tables::{parse_metadata, Metadata};
 use mapit_stats::classes::{ClassStats, MapperWeights};
 use mapit_stats::coverage::union_area;
 use mapit_stats::histogram::Histogram;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-use crate::dataset_walk::{self, ReadSummary, SampleFiles};
-use crate::{fsio, Verbosity};
+use crate::dataset_walk::{self, PlaceSamples, ReadSummary, SampleFiles};
+use crate::{fsio, verbosity::Verbosity};
 
 /// MIA's coverage radius around every image, metres.
 pub const COVERAGE_RADIUS_M: f64 = 112.0;
@@ -69,7 +69,7 @@ pub struct DatasetStats {
 }
 
 /// One place's numbers.
-#[derive(Serialize, Debug)]
+#[derive(Serialize, Deserialize, Debug, Clone, Default)]
 pub struct PlaceStats {
     /// Directory name.
     pub name: String,
@@ -108,85 +108,128 @@ fn load_masks(s: &SampleFiles) -> Result<(BevMask, Option<VisibilityMask>)> {
     Ok((mask, flood))
 }
 
-/// Reads a dataset and computes its statistics.
-pub fn compute(dataset: &Path) -> Result<DatasetStats> {
-    let mut places = Vec::new();
+/// One place's share of the statistics: everything [`compute`] adds up
+/// over places, so a caller that keeps the shares (`mapit site`, between
+/// runs) can combine them without reading a place again.
+#[derive(Serialize, Deserialize, Debug, Clone, Default)]
+pub struct PlaceShare {
+    /// The place's row.
+    pub place: PlaceStats,
+    /// Class counts of the masks read ([`count_classes`]).
+    pub class_counts: ClassStats,
+    /// Images per camera model (metadata table rows).
+    pub camera_models: Histogram,
+    /// Images per camera type (metadata table rows).
+    pub camera_types: Histogram,
+    /// Images per capture year.
+    pub capture_years: Histogram,
+}
+
+/// A place's metadata table, where it has one.
+pub fn place_metadata(place: &Place) -> Result<Option<HashMap<String, Metadata>>> {
+    let meta = place.table(TableFile::ImageMetadataFilteredProcessed);
+    if !meta.is_file() {
+        return Ok(None);
+    }
+    let rows =
+        parse_metadata(&fsio::read(&meta)?).with_context(|| format!("{}", meta.display()))?;
+    Ok(Some(rows))
+}
+
+/// A place's share of the statistics from its samples and tables (`meta`:
+/// its [`place_metadata`]), all but the class counts, which the caller
+/// adds per mask with [`count_classes`].
+pub fn place_share(
+    place: &Place,
+    found: &PlaceSamples,
+    meta: Option<&HashMap<String, Metadata>>,
+) -> Result<PlaceShare> {
+    let mut share = PlaceShare::default();
+    let mut positions = Vec::new();
+    for s in &found.samples {
+        let v = &s.view;
+        if let (Some(lat), Some(lon)) = (v.lat, v.lon) {
+            positions.push(LatLon::new(lat, lon));
+        }
+        if let Some(ms) = v.capture_time_ms {
+            share.capture_years.add(year_of_ms(ms).to_string());
+        }
+    }
+    // Camera models and types from the metadata table, when present.
+    for m in meta.into_iter().flat_map(HashMap::values) {
+        if m.make.is_some() || m.model.is_some() {
+            share.camera_models.add(
+                format!(
+                    "{} {}",
+                    m.make.as_deref().unwrap_or(""),
+                    m.model.as_deref().unwrap_or("")
+                )
+                .trim()
+                .to_string(),
+            );
+        }
+        if let Some(c) = &m.camera_type {
+            share.camera_types.add(c.clone());
+        }
+    }
+    let yields_path = place.file(curate::YIELDS_FILE);
+    let yields = if yields_path.is_file() {
+        Some(read_json(&yields_path)?)
+    } else {
+        curation_yields(place)
+    };
+    share.place = PlaceStats {
+        name: found.name.clone(),
+        pairs: found.samples.len(),
+        area_km2: place_area_km2(&positions),
+        yields,
+    };
+    Ok(share)
+}
+
+/// Adds a sample's masks to class counts, within its camera's field of
+/// view where `dump.json` gives the intrinsics.
+pub fn count_classes(
+    counts: &mut ClassStats,
+    view: &View,
+    mask: &BevMask,
+    flood: Option<&VisibilityMask>,
+) {
+    let half_fov = view
+        .camera
+        .as_ref()
+        .and_then(|c| match c.params.as_slice() {
+            [fx, _, cx, ..] if *fx > 0.0 => Some(cx / fx),
+            _ => None,
+        });
+    counts.add(mask, flood, half_fov);
+}
+
+/// The dataset's statistics from its places' shares; `skipped` and `read`
+/// say what was left out of the class counts, and what was read.
+pub fn combine(shares: Vec<PlaceShare>, skipped: Vec<String>, read: ReadSummary) -> DatasetStats {
     let mut class_counts = ClassStats::default();
-    let mut skipped = Vec::new();
-    let mut read = ReadSummary::default();
     let (mut models, mut years, mut types) = (
         Histogram::default(),
         Histogram::default(),
         Histogram::default(),
     );
-    for place in dataset_walk::places(dataset)? {
-        let found = dataset_walk::place_samples(&place, &mut read)?;
-        let name = found.name;
-        let mut positions = Vec::new();
-        let pairs = found.samples.len();
-        for s in &found.samples {
-            let v = &s.view;
-            if let (Some(lat), Some(lon)) = (v.lat, v.lon) {
-                positions.push(LatLon::new(lat, lon));
-            }
-            if let Some(ms) = v.capture_time_ms {
-                years.add(year_of_ms(ms).to_string());
-            }
-            let half_fov = v.camera.as_ref().and_then(|c| match c.params.as_slice() {
-                [fx, _, cx, ..] if *fx > 0.0 => Some(cx / fx),
-                _ => None,
-            });
-            match load_masks(s) {
-                Ok((mask, flood)) => {
-                    read.read(s.format());
-                    class_counts.add(&mask, flood.as_ref(), half_fov)
-                }
-                Err(e) => {
-                    read.skip("unreadable mask", format!("{name} {}: {e:#}", v.id));
-                    skipped.push(format!("{name}/{}: {e:#}", v.id));
-                }
+    let mut places = Vec::with_capacity(shares.len());
+    for s in shares {
+        class_counts.merge(&s.class_counts);
+        for (h, part) in [
+            (&mut models, s.camera_models),
+            (&mut years, s.capture_years),
+            (&mut types, s.camera_types),
+        ] {
+            for (k, n) in part.0 {
+                *h.0.entry(k).or_default() += n;
             }
         }
-        // Camera models and types from the metadata table, when present.
-        let meta = place.table(TableFile::ImageMetadataFilteredProcessed);
-        if meta.is_file() {
-            let rows = parse_metadata(&fsio::read(&meta)?)
-                .with_context(|| format!("{}", meta.display()))?;
-            let mut rows: Vec<_> = rows.into_iter().collect();
-            rows.sort_by(|a, b| a.0.cmp(&b.0));
-            for (_, m) in rows {
-                if m.make.is_some() || m.model.is_some() {
-                    models.add(
-                        format!(
-                            "{} {}",
-                            m.make.as_deref().unwrap_or(""),
-                            m.model.as_deref().unwrap_or("")
-                        )
-                        .trim()
-                        .to_string(),
-                    );
-                }
-                if let Some(c) = m.camera_type {
-                    types.add(c);
-                }
-            }
-        }
-        let area_km2 = place_area_km2(&positions);
-        let yields_path = place.file(curate::YIELDS_FILE);
-        let yields = if yields_path.is_file() {
-            Some(read_json(&yields_path)?)
-        } else {
-            curation_yields(&place)
-        };
-        places.push(PlaceStats {
-            name,
-            pairs,
-            area_km2,
-            yields,
-        });
+        places.push(s.place);
     }
     let freq = class_counts.pixel_frequency();
-    Ok(DatasetStats {
+    DatasetStats {
         locations: places.len(),
         area_km2: places.iter().map(|p| p.area_km2).sum(),
         pairs: places.iter().map(|p| p.pairs).sum(),
@@ -203,7 +246,34 @@ pub fn compute(dataset: &Path) -> Result<DatasetStats> {
         capture_year_histogram: years,
         skipped,
         read,
-    })
+    }
+}
+
+/// Reads a dataset and computes its statistics.
+pub fn compute(dataset: &Path) -> Result<DatasetStats> {
+    let mut shares = Vec::new();
+    let mut skipped = Vec::new();
+    let mut read = ReadSummary::default();
+    for place in dataset_walk::places(dataset)? {
+        let found = dataset_walk::place_samples(&place, &mut read)?;
+        let meta = place_metadata(&place)?;
+        let mut share = place_share(&place, &found, meta.as_ref())?;
+        for s in &found.samples {
+            match load_masks(s) {
+                Ok((mask, flood)) => {
+                    read.read(s.format());
+                    count_classes(&mut share.class_counts, &s.view, &mask, flood.as_ref())
+                }
+                Err(e) => {
+                    let (name, id) = (&found.name, &s.view.id);
+                    read.skip("unreadable mask", format!("{name} {id}: {e:#}"));
+                    skipped.push(format!("{name}/{id}: {e:#}"));
+                }
+            }
+        }
+        shares.push(share);
+    }
+    Ok(combine(shares, skipped, read))
 }
 
 /// The yield of every curation stage of a place `mapit curate` made, from

@@ -3,12 +3,12 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use mapit_mapper::{StoreAs, Weights};
 
-use crate::{download, fsio, Verbosity};
+use crate::{download, fsio, verbosity::Verbosity, weights_file};
 
 /// `mapit weights …`
 #[derive(Subcommand, Debug)]
@@ -59,17 +59,18 @@ pub fn run(cmd: WeightsCmd, v: Verbosity) -> Result<bool> {
             let kind = if a.f16 { "f16" } else { "f32" };
             match (&a.input, &a.from_url) {
                 (Some(input), _) => {
-                    let bytes = fsio::read(input)?;
-                    let weights = Weights::from_bytes(&bytes)
-                        .with_context(|| format!("{}", input.display()))?;
-                    warn_ignored(&input.display().to_string(), &weights);
-                    let out = weights.to_safetensors(store);
+                    let loaded = weights_file::load(input)?;
+                    warn_ignored(&input.display().to_string(), &loaded.weights);
+                    if v.verbose > 0 && !v.quiet {
+                        eprintln!("{}: {}", input.display(), loaded.summary());
+                    }
+                    let out = loaded.weights.to_safetensors(store);
                     fsio::write_atomic(&a.output, &out)?;
                     if !v.quiet {
                         eprintln!(
                             "{} ({:.1} MB) → {} ({:.1} MB, {kind})",
                             input.display(),
-                            bytes.len() as f64 / 1e6,
+                            loaded.file_len as f64 / 1e6,
                             a.output.display(),
                             out.len() as f64 / 1e6,
                         );
@@ -117,9 +118,12 @@ pub fn run(cmd: WeightsCmd, v: Verbosity) -> Result<bool> {
             }
         }
         WeightsCmd::Inspect { file } => {
-            let bytes = fsio::read(&file)?;
-            let w = Weights::from_bytes(&bytes).with_context(|| format!("{}", file.display()))?;
-            warn_ignored(&file.display().to_string(), &w);
+            let loaded = weights_file::load(&file)?;
+            let w = &loaded.weights;
+            warn_ignored(&file.display().to_string(), w);
+            if v.verbose > 0 && !v.quiet {
+                eprintln!("{}: {}", file.display(), loaded.summary());
+            }
             println!("{}: {} tensors", file.display(), w.tensors().len());
             println!("{:#?}", w.config());
         }

@@ -7,11 +7,11 @@
 mod common;
 use common::{browser_check, fixtures, mapit, tmp};
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
 
+use mapit_fixtures::tree;
 use mapit_standin::{Options, StandIn};
 
 const TOKEN: &str = "MLY|777000777|cliT0kenSecretPart0123456789";
@@ -70,23 +70,6 @@ fn curate_cmd(s: &StandIn, config: &Path, out: &Path, token_file: &Path) -> Comm
         // The daily tile count belongs to no dataset: keep the tests' own.
         .env("MAPIT_STATE_DIR", out.with_extension("state"));
     c
-}
-
-fn tree(root: &Path) -> BTreeMap<String, Vec<u8>> {
-    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
-        for e in std::fs::read_dir(dir).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                walk(root, &p, out);
-            } else {
-                let rel = p.strip_prefix(root).unwrap().to_string_lossy().into_owned();
-                out.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    let mut out = BTreeMap::new();
-    walk(root, root, &mut out);
-    out
 }
 
 fn text(o: &Output) -> String {

@@ -127,6 +127,40 @@ fn the_released_layout_with_the_legacy_head_loads_and_predicts_the_same() {
     assert_eq!(npy(&out.join("lund01_prob.npy")).data, probs[1]);
 }
 
+/// `-v` prints how long loading the weights took and how much of them the
+/// mapped file serves in place: all of an f32 checkpoint, none of an f16
+/// safetensors file (converted); the prediction is the same either way.
+#[test]
+fn predict_verbose_reports_the_weights_load() {
+    let dir = tmp("predict-verbose");
+    let photo = reference_photo(&dir);
+    let mut probs = Vec::new();
+    for (w, in_place) in [
+        ("weights_trained.ckpt", true),
+        ("weights.safetensors", false),
+    ] {
+        let out = dir.join(w);
+        let r = predict_reference(&golden(w), &photo, &out, &["-v"]);
+        let stderr = String::from_utf8_lossy(&r.stderr);
+        assert!(r.status.success(), "{w}: {stderr}");
+        let line = stderr
+            .lines()
+            .find(|l| l.contains("weights loaded in "))
+            .unwrap_or_else(|| panic!("{w}: {stderr}"));
+        assert!(line.contains(w) && line.contains("MB mapped"), "{line}");
+        let nothing = if in_place {
+            "0.0 MB copied"
+        } else {
+            "0.0 MB used in place"
+        };
+        assert!(line.contains(nothing), "{line}");
+        probs.push(npy(&out.join("lund01_prob.npy")).to_f32().unwrap());
+        let quiet = predict_reference(&golden(w), &photo, &out, &[]);
+        assert!(!String::from_utf8_lossy(&quiet.stderr).contains("weights loaded in "));
+    }
+    assert_eq!(probs[0], probs[1]);
+}
+
 #[test]
 fn weights_convert_round_trips_and_eval_scores_a_perfect_prediction() {
     let dir = tmp("predict-conv");

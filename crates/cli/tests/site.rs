@@ -9,7 +9,7 @@
 //! yet; once it can, this test can take its output instead.
 
 mod common;
-use common::{browser_check, fixtures, mapit, tmp};
+use common::{browser_check, browser_check_served, fixtures, mapit, tmp};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -747,4 +747,259 @@ fn app_copied_into_the_site_is_linked_and_nothing_is_broken() {
         "{stderr}"
     );
     assert!(!fresh.exists());
+}
+
+/// Percent-decodes a URL path (the links to a dataset's files encode its
+/// real names).
+fn percent_decode(s: &str) -> String {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' && i + 2 < b.len() {
+            let hex = std::str::from_utf8(&b[i + 1..i + 3]).unwrap();
+            out.push(u8::from_str_radix(hex, 16).unwrap());
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).unwrap()
+}
+
+/// The file a relative URL on the page at `page` (a path on disk) names,
+/// wherever it leads, inside the site or out of it.
+fn target_of(page: &Path, url: &str) -> PathBuf {
+    let url = url.split(['#', '?']).next().unwrap().replace("&amp;", "&");
+    let mut at = page.parent().unwrap().to_path_buf();
+    for seg in url.split('/') {
+        match seg {
+            ".." => {
+                at.pop();
+            }
+            "." | "" => {}
+            s => at.push(percent_decode(s)),
+        }
+    }
+    at
+}
+
+/// `mapit site --link-dataset` with the site inside the dataset: sample
+/// pages show the dataset's own photo and link its mask files (every
+/// local link and picture names a file, of the site or of the dataset),
+/// the site makes only gallery-sized thumbnails and palette mask pictures,
+/// a fraction of the bytes of a site that copies, and a rerun writes
+/// nothing. A site that shares no folder with the dataset is refused
+/// before anything is written.
+#[test]
+fn linked_site_inside_the_dataset() {
+    let root = tmp("site-link");
+    let made = make_dataset(&root);
+    let site = made.dataset.join("site");
+    let run = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "site",
+            made.dataset.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--no-tiles",
+        ];
+        args.extend_from_slice(extra);
+        mapit(&args)
+    };
+    let o = run(&site, &["--link-dataset", "-q"]);
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    // The two broken samples are left out as before.
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(!stderr.contains("note:"), "inside the dataset: {stderr}");
+    let files = snapshot(&site);
+    let good: usize = made.good.values().map(Vec::len).sum();
+    assert!(!files
+        .keys()
+        .any(|k| k.ends_with(".photo.jpg") || k.ends_with(".preview.png")));
+    let mut picture_bytes = 0;
+    for (place, samples) in &made.good {
+        let ps = mapit_site::escape::slug(place);
+        for (id, _, _) in samples {
+            let thumb = &files[&format!("img/{ps}/{id}.thumb.jpg")];
+            let img = mapit_photo::decode_rgb(thumb, 8192).unwrap();
+            assert_eq!((img.width, img.height), (256, 192));
+            let mask = &files[&format!("img/{ps}/{id}.mask.png")];
+            // An 8-bit palette PNG (colour type 3 in IHDR).
+            assert_eq!((mask[24], mask[25]), (8, 3), "{place} {id}");
+            let vis = &files[&format!("img/{ps}/{id}.vis.png")];
+            picture_bytes += thumb.len() + mask.len() + vis.len();
+            // The page shows the dataset's photo and links its masks.
+            let rel = format!("samples/{ps}/{id}.html");
+            let page = String::from_utf8(files[&rel].clone()).unwrap();
+            let photo = attr_values(&page, "src")
+                .into_iter()
+                .find(|u| u.contains("/images/"))
+                .unwrap_or_else(|| panic!("{rel}: no photo of the dataset"));
+            assert_eq!(
+                target_of(&site.join(&rel), photo),
+                made.dataset
+                    .join(place)
+                    .join(format!("images/{id}_undistorted.jpg")),
+                "{rel}"
+            );
+            for dir in ["semantic_masks", "flood_fill"] {
+                let link = attr_values(&page, "href")
+                    .into_iter()
+                    .find(|u| u.contains(&format!("/{dir}/")))
+                    .unwrap_or_else(|| panic!("{rel}: no link to {dir}"));
+                assert_eq!(
+                    target_of(&site.join(&rel), link),
+                    made.dataset.join(place).join(format!("{dir}/{id}.npy"))
+                );
+            }
+        }
+    }
+    // Thumbnail and mask pictures: a few kilobytes a pair.
+    assert!(
+        picture_bytes / good < 25_000,
+        "{} bytes of pictures a pair",
+        picture_bytes / good
+    );
+    // Every local link and picture on every page names a file.
+    let mut checked = 0;
+    for rel in files.keys().filter(|k| k.ends_with(".html")) {
+        let html = String::from_utf8(files[rel].clone()).unwrap();
+        for url in attr_values(&html, "href")
+            .into_iter()
+            .chain(attr_values(&html, "src"))
+        {
+            if url.starts_with('#') || url.starts_with("data:") || url.contains("://") {
+                continue;
+            }
+            checked += 1;
+            let t = target_of(&site.join(rel), url);
+            assert!(t.is_file(), "{rel}: {url} → {} missing", t.display());
+        }
+    }
+    assert!(checked > 100, "{checked} links");
+
+    // A rerun over the same dataset keeps every place and writes nothing.
+    let before = mtimes(&site, &files);
+    std::thread::sleep(std::time::Duration::from_millis(20));
+    let o = run(&site, &["--link-dataset"]);
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("2 of 2 places unchanged"), "{stderr}");
+    // The left-out samples are reported again, naming their files.
+    assert!(
+        stderr.contains(&made.corrupt_jpeg.display().to_string()),
+        "{stderr}"
+    );
+    assert!(snapshot(&site) == files, "a rerun changed bytes");
+    assert_eq!(mtimes(&site, &files), before, "a rerun touched files");
+
+    // The same site copying its pictures takes several times the bytes.
+    let alone = root.join("alone");
+    assert_eq!(run(&alone, &["-q"]).status.code(), Some(1));
+    let copied: usize = snapshot(&alone)
+        .iter()
+        .filter(|(k, _)| k.starts_with("img/"))
+        .map(|(_, v)| v.len())
+        .sum();
+    assert!(copied > 3 * picture_bytes, "{copied} vs {picture_bytes}");
+
+    // Beside the dataset: allowed, with a note on what must be published.
+    let beside = root.join("beside");
+    let o = run(&beside, &["--link-dataset"]);
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("note: sample pages link the dataset's files through ../dataset/"),
+        "{stderr}"
+    );
+
+    // No folder in common but the root: refused, nothing written.
+    let shm = Path::new("/dev/shm");
+    if shm.is_dir() && !root.starts_with(shm) {
+        let far = shm.join(format!("mapit-site-far-{}", std::process::id()));
+        let o = run(&far, &["--link-dataset"]);
+        let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(2), "{stderr}");
+        assert!(stderr.contains("share no folder but /"), "{stderr}");
+        assert!(!far.exists(), "nothing is written");
+    }
+
+    browser_check_served(&site, Some(&made.dataset));
+}
+
+/// Copies a folder and everything in it.
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let p = e.unwrap().path();
+        let dest = to.join(p.file_name().unwrap());
+        if p.is_dir() {
+            copy_dir(&p, &dest);
+        } else {
+            std::fs::copy(&p, &dest).unwrap();
+        }
+    }
+}
+
+/// Adding a place to the dataset rewrites that place's files and the two
+/// site-wide pages (overview and map) only: every other file keeps its
+/// bytes and its modification time.
+#[test]
+fn adding_a_place_rewrites_only_its_files_and_the_overview() {
+    let root = tmp("site-add");
+    let dataset = two_sample_dataset(&root);
+    let out = root.join("site");
+    let run = || {
+        mapit(&[
+            "site",
+            dataset.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--no-tiles",
+        ])
+    };
+    let o = run();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let files = snapshot(&out);
+    let before: BTreeMap<String, std::time::SystemTime> =
+        files.keys().cloned().zip(mtimes(&out, &files)).collect();
+    copy_dir(&dataset.join("lund"), &dataset.join("malmo"));
+    std::thread::sleep(std::time::Duration::from_millis(20));
+    let o = run();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("1 of 2 places unchanged"), "{stderr}");
+    let after = snapshot(&out);
+    let own = |k: &str| {
+        ["gallery/malmo/", "samples/malmo/", "img/malmo/"]
+            .iter()
+            .any(|d| k.starts_with(d))
+            || k == "data/points-malmo.js"
+            || k == "data/plot-malmo.svg"
+    };
+    let site_wide = ["index.html", "map.html", ".mapit-site-state.json"];
+    let mut rewritten = Vec::new();
+    for (k, bytes) in &after {
+        let t = std::fs::metadata(out.join(k)).unwrap().modified().unwrap();
+        match before.get(k) {
+            Some(t0) if *t0 == t => assert_eq!(&files[k], bytes, "{k}"),
+            _ => rewritten.push(k.clone()),
+        }
+    }
+    let stray: Vec<&String> = rewritten
+        .iter()
+        .filter(|k| !own(k) && !site_wide.contains(&k.as_str()))
+        .collect();
+    assert!(
+        stray.is_empty(),
+        "rewritten beyond the new place: {stray:?}"
+    );
+    assert!(rewritten.iter().any(|k| k == "samples/malmo/11.html"));
+    assert!(rewritten.contains(&"index.html".to_string()));
+    assert!(files.keys().all(|k| after.contains_key(k)), "nothing went");
+    let index = String::from_utf8(after["index.html"].clone()).unwrap();
+    assert!(index.contains(r#"href="gallery/malmo/unassigned/1.html""#));
+    assert_eq!(broken_links(&out), Vec::<String>::new());
 }

@@ -1,6 +1,6 @@
 //! MIA's YAML: its curate configs (`mia/conf/*.yaml`, which MIA reads with
 //! OmegaConf) and its filter pipelines (`mia/fpv/filter_pipelines/*.yaml`),
-//! both parsed by [`super::yaml`] and turned into the typed [`Config`] and
+//! both parsed by [`crate::yaml`] and turned into the typed [`Config`] and
 //! `mapit-mapillary`'s [`Pipeline`]. Every error names the line, column and
 //! dotted key of the value at fault.
 
@@ -9,9 +9,12 @@ use std::path::{Path, PathBuf};
 use mapit_mapillary::filters::{Arg, Filter, Pipeline};
 use mapit_mapillary::tiles::Bbox;
 
-use super::yaml::{self, join, Node, Value, YamlError};
-use super::{Bound, Config, ConfigError, PipelineSource, PlaceSpec};
+use crate::config::Config;
+use crate::error::ConfigError;
+use crate::place::{Bound, PlaceSpec};
+use crate::sections::PipelineSource;
 use crate::stage::Stage;
+use crate::yaml::{self, join, Node, Value, YamlError};
 
 impl Config {
     /// Parses a MIA config (`mia/conf/*.yaml`).

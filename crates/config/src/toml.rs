@@ -8,9 +8,11 @@ use mapit_mapillary::keyframes::Metric;
 use mapit_mapillary::tiles::Bbox;
 use serde::Deserialize;
 
-use super::{
-    builtin_pipeline, Bound, Config, ConfigError, OverpassMode, PipelineSource, PlaceSpec,
-};
+use crate::config::Config;
+use crate::error::ConfigError;
+use crate::pipeline::builtin_pipeline;
+use crate::place::{Bound, PlaceSpec};
+use crate::sections::{OverpassMode, PipelineSource};
 use crate::service::Service;
 
 impl Config {

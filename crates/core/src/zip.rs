@@ -5,7 +5,8 @@
 //! to 64-byte boundaries through the local header's extra field, switching to
 //! ZIP64 records for large archives. Reading the central directory and slicing
 //! stored entries straight out of the file buffer avoids copying hundreds of
-//! megabytes. NumPy deflates each array of an `.npz` and marks its local
+//! megabytes, and [`ZipArchive::stored_range`] says where such an entry lies,
+//! so a caller holding the file mapped uses its bytes in place. NumPy deflates each array of an `.npz` and marks its local
 //! headers ZIP64; deflated entries are inflated with miniz_oxide.
 //!
 //! The archive is untrusted input: every offset and length read from it is
@@ -18,6 +19,7 @@
 
 use std::borrow::Cow;
 use std::collections::HashMap;
+use std::ops::Range;
 
 /// Why a ZIP archive could not be read.
 #[derive(Debug, thiserror::Error)]
@@ -227,10 +229,9 @@ pub fn read_tail(tail: &[u8], file_len: u64) -> Result<Tail, ZipError> {
     }))
 }
 
-/// The bytes of one entry, from `span`: the file's bytes starting at the
-/// entry's local header and reaching at least to the end of its data.
-/// Borrowed when the entry is stored.
-pub fn entry_bytes<'a>(entry: &EntryInfo, span: &'a [u8]) -> Result<Cow<'a, [u8]>, ZipError> {
+/// Where an entry's data lies in `span` (the file's bytes from its local
+/// header on), as the archive holds it: stored or deflated.
+fn data_range(entry: &EntryInfo, span: &[u8]) -> Result<Range<usize>, ZipError> {
     // The fixed part of a local header is 30 bytes.
     if span.len() < 30 || u32_at(span, 0)? != LOCAL_SIG {
         return Err(ZipError::Corrupt("bad local header"));
@@ -243,27 +244,45 @@ pub fn entry_bytes<'a>(entry: &EntryInfo, span: &'a [u8]) -> Result<Cow<'a, [u8]
         .and_then(|n| start.checked_add(n))
         .filter(|&e| e <= span.len())
         .ok_or(ZipError::Corrupt("entry data outside the file"))?;
-    let raw = &span[start..end];
-    let wrong_size = || ZipError::Corrupt("entry size differs from the central directory");
+    Ok(start..end)
+}
+
+fn wrong_size() -> ZipError {
+    ZipError::Corrupt("entry size differs from the central directory")
+}
+
+/// Whether an entry's data is its content as it lies in the file (stored),
+/// rather than deflated; any other method, or a stored entry whose two
+/// sizes disagree, is an error.
+fn is_stored(entry: &EntryInfo) -> Result<bool, ZipError> {
     match entry.method {
-        0 if entry.size == entry.compressed_size => Ok(Cow::Borrowed(raw)),
+        0 if entry.size == entry.compressed_size => Ok(true),
         0 => Err(wrong_size()),
-        8 => {
-            // The limit only stops inflation early; the buffer grows
-            // with what is inflated, never to the size claimed.
-            let limit = usize::try_from(entry.size).unwrap_or(usize::MAX);
-            let out = miniz_oxide::inflate::decompress_to_vec_with_limit(raw, limit)
-                .map_err(|_| ZipError::Inflate(entry.name.clone()))?;
-            if out.len() as u64 != entry.size {
-                return Err(wrong_size());
-            }
-            Ok(Cow::Owned(out))
-        }
+        8 => Ok(false),
         method => Err(ZipError::UnsupportedMethod {
             name: entry.name.clone(),
             method,
         }),
     }
+}
+
+/// The bytes of one entry, from `span`: the file's bytes starting at the
+/// entry's local header and reaching at least to the end of its data.
+/// Borrowed when the entry is stored.
+pub fn entry_bytes<'a>(entry: &EntryInfo, span: &'a [u8]) -> Result<Cow<'a, [u8]>, ZipError> {
+    let raw = &span[data_range(entry, span)?];
+    if is_stored(entry)? {
+        return Ok(Cow::Borrowed(raw));
+    }
+    // The limit only stops inflation early; the buffer grows with what is
+    // inflated, never to the size claimed.
+    let limit = usize::try_from(entry.size).unwrap_or(usize::MAX);
+    let out = miniz_oxide::inflate::decompress_to_vec_with_limit(raw, limit)
+        .map_err(|_| ZipError::Inflate(entry.name.clone()))?;
+    if out.len() as u64 != entry.size {
+        return Err(wrong_size());
+    }
+    Ok(Cow::Owned(out))
 }
 
 /// A parsed ZIP central directory over a borrowed file buffer.
@@ -302,16 +321,37 @@ impl<'a> ZipArchive<'a> {
 
     /// The uncompressed bytes of entry `name`, borrowed when it is stored.
     pub fn read(&self, name: &str) -> Result<Cow<'a, [u8]>, ZipError> {
+        let (entry, span) = self.locate(name)?;
+        entry_bytes(entry, span)
+    }
+
+    /// Where the content of entry `name` lies in the buffer given to
+    /// [`parse`](Self::parse) when the entry is stored, for a caller that
+    /// holds that buffer shared and uses the content in place (a mapped
+    /// checkpoint's tensors); `None` when it is deflated, to be read with
+    /// [`read`](Self::read).
+    pub fn stored_range(&self, name: &str) -> Result<Option<Range<usize>>, ZipError> {
+        let (entry, span) = self.locate(name)?;
+        let range = data_range(entry, span)?;
+        if !is_stored(entry)? {
+            return Ok(None);
+        }
+        // `span` starts at the local header, which lies in the buffer.
+        let base = to_usize(entry.local_header)?;
+        Ok(Some(base + range.start..base + range.end))
+    }
+
+    /// Entry `name` and the buffer from its local header on.
+    fn locate(&self, name: &str) -> Result<(&EntryInfo, &'a [u8]), ZipError> {
         let entry = self
             .entries
             .get(name)
             .ok_or_else(|| ZipError::Missing(name.to_string()))?;
-        let lh = to_usize(entry.local_header)?;
         let span = self
             .data
-            .get(lh..)
+            .get(to_usize(entry.local_header)?..)
             .ok_or(ZipError::Corrupt("bad local header"))?;
-        entry_bytes(entry, span)
+        Ok((entry, span))
     }
 }
 
@@ -360,6 +400,21 @@ mod tests {
         assert_eq!(zip.names(), ["a/data.pkl"]);
         assert_eq!(&*zip.read("a/data.pkl").unwrap(), b"hello");
         assert!(matches!(zip.read("nope"), Err(ZipError::Missing(_))));
+    }
+
+    #[test]
+    fn a_stored_entry_is_located_in_the_buffer_and_a_deflated_one_is_not() {
+        let z = tiny_zip("a/data/0", b"hello");
+        let zip = ZipArchive::parse(&z).unwrap();
+        let range = zip.stored_range("a/data/0").unwrap().unwrap();
+        assert_eq!(&z[range], b"hello");
+        assert!(matches!(
+            zip.stored_range("nope"),
+            Err(ZipError::Missing(_))
+        ));
+        let z = deflated_zip("arr_0.npy", &[7u8; 300]);
+        let zip = ZipArchive::parse(&z).unwrap();
+        assert_eq!(zip.stored_range("arr_0.npy").unwrap(), None);
     }
 
     /// `tiny_zip` with the payload deflated (method 8) by miniz_oxide's
@@ -419,6 +474,9 @@ mod tests {
             if let Ok(zip) = ZipArchive::parse(bytes) {
                 for n in zip.names().to_vec() {
                     let _ = zip.read(&n);
+                    if let Ok(Some(r)) = zip.stored_range(&n) {
+                        assert!(r.end <= bytes.len());
+                    }
                 }
             }
         };

@@ -22,7 +22,8 @@ pub const VIEW_SUFFIX: &str = "_undistorted";
 /// The photo's file extension.
 pub const IMAGE_EXTENSION: &str = "jpg";
 
-/// Files `mapit curate` adds to a place, read back by `mapit stats`.
+/// Files `mapit curate` adds to a place: the reports `mapit stats` reads
+/// back, and the folders the engine keeps its work in.
 pub mod curate {
     /// What each of MIA's filters kept.
     pub const FILTER_REPORT_FILE: &str = "filter_report.json";
@@ -32,7 +33,35 @@ pub mod curate {
     pub const FAILED_FILE: &str = "failed.jsonl";
     /// Curation yields, stage by stage, when a tool wrote them.
     pub const YIELDS_FILE: &str = "yields.json";
+    /// The OSM data of the place's z14 tiles, one file per tile or piece
+    /// of one (`osm_cache/<z>_<x>_<y>.osm`).
+    pub const OSM_CACHE_DIR: &str = "osm_cache";
+    /// The engine's checkpoints (`cache/…`).
+    pub const CACHE_DIR: &str = "cache";
+    /// Under [`CACHE_DIR`]: the pose record of each downloaded photo
+    /// (`cache/views/<id>.json`), what `dump.json` is put together from.
+    pub const VIEW_RECORDS_DIR: &str = "views";
+
+    /// A view record's file name: `<id>.json`.
+    pub fn view_record_file(id: &str) -> String {
+        format!("{id}.json")
+    }
+
+    /// The image id of a view record's file name, if it is one.
+    pub fn id_of_view_record_file(name: &str) -> Option<&str> {
+        name.strip_suffix(".json")
+    }
 }
+
+/// The folders of a place that hold one file per image or tile (photos,
+/// masks, OSM): the bulk of a dataset, which a reader of its small files
+/// can leave where it is.
+pub const BULK_DIRS: [&str; 4] = [
+    IMAGES_DIR,
+    MaskKind::Semantic.dir(),
+    MaskKind::Visibility.dir(),
+    curate::OSM_CACHE_DIR,
+];
 
 /// The view name of image `id`: `<id>_undistorted`.
 pub fn view_name(id: &str) -> String {
@@ -218,6 +247,26 @@ impl Place {
         self.root.join(PLACE_SPLIT_FILE)
     }
 
+    /// `osm_cache/`.
+    pub fn osm_cache_dir(&self) -> PathBuf {
+        self.root.join(curate::OSM_CACHE_DIR)
+    }
+
+    /// A folder of the engine's checkpoints: `cache/<sub>`.
+    pub fn cache(&self, sub: &str) -> PathBuf {
+        self.root.join(curate::CACHE_DIR).join(sub)
+    }
+
+    /// `cache/views/`.
+    pub fn view_records_dir(&self) -> PathBuf {
+        self.cache(curate::VIEW_RECORDS_DIR)
+    }
+
+    /// The pose record of image `id`: `cache/views/<id>.json`.
+    pub fn view_record(&self, id: &str) -> PathBuf {
+        self.view_records_dir().join(curate::view_record_file(id))
+    }
+
     /// Any other file of the place, such as [`curate::KEYFRAMES_FILE`].
     pub fn file(&self, name: &str) -> PathBuf {
         self.root.join(name)
@@ -250,6 +299,18 @@ mod tests {
         assert_eq!(
             p.image_of_id("7"),
             Path::new("/d/lund/images/7_undistorted.jpg")
+        );
+    }
+
+    #[test]
+    fn the_engines_folders_are_named_here_too() {
+        let p = Place::new("/d/lund");
+        assert_eq!(p.view_record("7"), Path::new("/d/lund/cache/views/7.json"));
+        assert_eq!(curate::id_of_view_record_file("7.json"), Some("7"));
+        assert_eq!(p.osm_cache_dir(), Path::new("/d/lund/osm_cache"));
+        assert_eq!(
+            BULK_DIRS,
+            ["images", "semantic_masks", "flood_fill", "osm_cache"]
         );
     }
 }

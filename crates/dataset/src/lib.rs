@@ -24,6 +24,7 @@
 //!     image_metadata_filtered_processed.parquet   the images in dump.json
 //!     split.json                         this place's part of the split file
 //!     boundary_info.json                 the place's query and bounding box
+//!     osm_cache/, cache/views/, …        mapit curate's own work: OSM per z14 tile, pose records
 //! ```
 //!
 //! ([`layout`] has every name; [`layout::Place`] joins them to a folder.)
@@ -35,7 +36,8 @@
 //!   entry `arr_0.npy` is deflated). Readers take either ([`mask`]); mapit
 //!   writes `.npy`, which is what MIA's training code loads.
 //! - `dump.json` ([`dump`]) is written by Python's `json.dump`, so it may hold
-//!   bare `NaN` tokens; readers accept them, mapit writes strict JSON.
+//!   bare `NaN` tokens; readers accept them, mapit writes strict JSON
+//!   ([`dump::DumpBuilder`]).
 //! - The Parquet tables ([`tables`]) carry the Graph API's fields flattened
 //!   with dots (`computed_geometry.long`), as pandas' `json_normalize` names
 //!   them; integer columns turn into doubles where values are missing.

@@ -20,7 +20,8 @@ use std::sync::Mutex;
 
 use serde::{Deserialize, Serialize};
 
-use crate::{fsio, EngineError};
+use crate::error::EngineError;
+use crate::fsio;
 
 /// The saved count.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]

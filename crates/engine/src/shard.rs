@@ -25,7 +25,7 @@
 //! per service, and the fingerprint of the plan it worked from, so that the
 //! finalize step can refuse a dataset put together from different plans.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 use mapit_mapillary::tiles::Tile;
 use serde::{Deserialize, Serialize};
@@ -202,6 +202,54 @@ pub fn fingerprint(units: &BTreeMap<Unit, u64>) -> String {
         }
     }
     format!("{h:016x}")
+}
+
+/// The job's units with their weights, who does each, and the plan's
+/// [`fingerprint`]: what every part of the job works out alike from the
+/// same set-up.
+pub(crate) struct Plan {
+    pub(crate) id: String,
+    weights: BTreeMap<Unit, u64>,
+    owner: BTreeMap<Unit, u32>,
+    me: u32,
+}
+
+impl Plan {
+    /// The plan of `weights`, seen from `shard` (`None`: one run that does
+    /// every unit).
+    pub(crate) fn new(weights: BTreeMap<Unit, u64>, shard: Option<ShardSpec>) -> Plan {
+        let owner = match shard {
+            Some(spec) => assign(&weights, spec.count),
+            None => weights.keys().map(|u| (u.clone(), 0)).collect(),
+        };
+        Plan {
+            id: fingerprint(&weights),
+            me: shard.map_or(0, |s| s.index),
+            weights,
+            owner,
+        }
+    }
+
+    /// The units this run does.
+    pub(crate) fn mine(&self) -> impl Iterator<Item = &Unit> {
+        self.owner
+            .iter()
+            .filter(|(_, &k)| k == self.me)
+            .map(|(u, _)| u)
+    }
+
+    /// The tiles of `place` (a folder name) this run does.
+    pub(crate) fn tiles_of(&self, place: &str) -> BTreeSet<Tile> {
+        self.mine()
+            .filter(|u| u.place == place)
+            .map(|u| u.tile)
+            .collect()
+    }
+
+    /// The keyframes in the units this run does.
+    pub(crate) fn keyframes(&self) -> u64 {
+        self.mine().map(|u| self.weights[u]).sum()
+    }
 }
 
 /// Requests to one service, as a shard reports them.

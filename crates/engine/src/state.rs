@@ -11,11 +11,13 @@
 
 use std::path::{Path, PathBuf};
 
+use mapit_config::stage::Stage;
 use mapit_dataset::layout::{self, MaskFormat, MaskKind, Place, TableFile};
 use serde::{Deserialize, Serialize};
 
-use crate::{fsio, Ctx, EngineError};
-use mapit_config::stage::Stage;
+use crate::ctx::Ctx;
+use crate::error::EngineError;
+use crate::fsio;
 
 /// The files of one place: MIA's layout ([`mapit_dataset::layout`]) plus
 /// the engine's checkpoints under `cache/`.
@@ -52,7 +54,10 @@ impl PlaceDir {
         self.place.mask_dir(kind)
     }
     pub(crate) fn cache(&self, sub: &str) -> PathBuf {
-        self.root.join("cache").join(sub)
+        self.place.cache(sub)
+    }
+    pub(crate) fn osm_cache(&self) -> PathBuf {
+        self.place.osm_cache_dir()
     }
     pub(crate) fn images(&self) -> PathBuf {
         self.place.images_dir()
@@ -66,8 +71,11 @@ impl PlaceDir {
     pub(crate) fn flood(&self, id: &str) -> PathBuf {
         self.place.mask(MaskKind::Visibility, id, MaskFormat::Npy)
     }
+    pub(crate) fn view_records(&self) -> PathBuf {
+        self.place.view_records_dir()
+    }
     pub(crate) fn view(&self, id: &str) -> PathBuf {
-        self.cache("views").join(format!("{id}.json"))
+        self.place.view_record(id)
     }
     fn failure_dir(&self, stage: Stage) -> PathBuf {
         self.cache("failed").join(stage.name())

@@ -10,7 +10,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use mapit_engine::config::{builtin_pipeline, pipeline_from_yaml};
-use mapit_mapillary::filters::{Column, FilterFn, Scalar, StageYield};
+use mapit_mapillary::filters::{mia_pipeline, Column, FilterFn, Scalar, StageYield};
 use mapit_mapillary::graph::ImageEntity;
 
 // The recorded entities, read as the Mapillary crate's own tests read them.
@@ -18,28 +18,25 @@ use mapit_mapillary::graph::ImageEntity;
 mod mapillary_common;
 use mapillary_common::entities;
 
-const MODELS: [&str; 20] = [
-    "hdr-as200v",
-    "hdr-as300",
-    "fdr-x3000",
-    "fdr-x1000v",
-    "gopromax",
-    "goprofusionfs1.04.01.80.00",
-    "goprofusion",
-    "goprofusionfs1.04.01.70.00",
-    "iphone11",
-    "iphone11pro",
-    "iphone11promax",
-    "iphone12",
-    "iphone12pro",
-    "iphone12promax",
-    "iphone13",
-    "iphone13pro",
-    "iphone13promax",
-    "sm-g930v",
-    "sm-g970u",
-    "lm-v405",
-];
+/// The camera models of MIA's urban pipeline, as `mapit-mapillary` holds
+/// them (typed once there, from MIA's `mia.yaml`).
+fn mia_camera_models() -> Vec<String> {
+    let p = mia_pipeline();
+    let f = p
+        .filters
+        .iter()
+        .find(|f| f.name.as_deref() == Some("camera_model_filter"))
+        .expect("MIA's pipeline filters camera models");
+    let FilterFn::ValueInList { list, .. } = &f.function else {
+        panic!("camera_model_filter is a value_in_list_filter")
+    };
+    list.iter()
+        .map(|m| match m {
+            Scalar::Str(m) => m.clone(),
+            other => panic!("camera model {other:?} is not a string"),
+        })
+        .collect()
+}
 
 fn mia_yaml(with_models: bool) -> String {
     let mut y = String::from(
@@ -47,7 +44,7 @@ fn mia_yaml(with_models: bool) -> String {
     );
     if with_models {
         y.push_str("    - value_in_list_filter:\n        name: \"camera_model_filter\"\n        key: \"model\"\n        exclude: False\n        lst: \n");
-        for m in MODELS {
+        for m in mia_camera_models() {
             y.push_str(&format!("          - \"{m}\"\n"));
         }
     }

@@ -21,7 +21,7 @@
 //!    [`graph::ImageEntity`], and a failure is a [`graph::ApiError`] that says
 //!    whether to retry.
 //! 4. **Filters** — [`filters::Filter::from_call`] builds MIA's filters from
-//!    a pipeline file's function names and keyword arguments (the engine
+//!    a pipeline file's function names and keyword arguments (`mapit-config`
 //!    reads the YAML); [`filters::Pipeline::apply`] keeps the usable images and
 //!    reports the yield of each stage. It also runs on tile points, to drop
 //!    old or panoramic images before any metadata request.

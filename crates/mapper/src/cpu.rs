@@ -2,44 +2,19 @@
 
 use crate::config::MapperConfig;
 use crate::decoder::Decoder;
+use crate::input::{InputGrid, MEAN, STD};
 use crate::ops::activation::sigmoid;
 use crate::ops::matmul::{gemm, Bias, MatRef, PackedB};
 use crate::ops::resize::nearest_index;
 use crate::preprocess::{ModelCamera, Preprocessed};
 use crate::projection::{self, Map};
+use crate::spec::TensorSpec;
 use crate::tensor::Tensor;
-use crate::vit::{tensor, Vit};
+use crate::vit::Vit;
 use crate::weights::Weights;
 
-pub(crate) const MEAN: [f32; 3] = [0.485, 0.456, 0.406];
-pub(crate) const STD: [f32; 3] = [0.229, 0.224, 0.225];
-
-/// Why a forward pass could not run.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ForwardError {
-    /// The image tensor is not `(3, H, W)` or disagrees with the camera.
-    #[error(
-        "image tensor has shape {shape:?}; expected (3, {height}, {width}) to match the camera"
-    )]
-    Shape {
-        /// Shape given.
-        shape: Vec<usize>,
-        /// Camera height.
-        height: usize,
-        /// Camera width.
-        width: usize,
-    },
-    /// The image is smaller than one patch.
-    #[error("image {width}×{height} is smaller than one {patch}×{patch} patch")]
-    TooSmall {
-        /// Width.
-        width: usize,
-        /// Height.
-        height: usize,
-        /// Patch size.
-        patch: usize,
-    },
-}
+// Kept under this path too: both backends report it.
+pub use crate::input::ForwardError;
 
 /// A stage of the forward pass, in order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -119,16 +94,14 @@ impl CpuBackend {
             config.vit.embed_dim,
             config.num_scale_bins,
         );
-        let fp = tensor(weights, "image_encoder.feat_projection.weight");
-        let sc = tensor(weights, "scale_classifier.weight");
+        let spec = weights.spec();
+        let data = |t: &TensorSpec| weights.tensor(t).data();
         Self {
             vit: Vit::new(weights),
-            feat_projection: PackedB::from_nk(fp.data(), l, e),
-            feat_bias: tensor(weights, "image_encoder.feat_projection.bias")
-                .data()
-                .to_vec(),
-            scale_classifier: PackedB::from_nk(sc.data(), s, l),
-            scale_bias: tensor(weights, "scale_classifier.bias").data().to_vec(),
+            feat_projection: PackedB::from_nk(data(&spec.feat_projection.weight), l, e),
+            feat_bias: data(&spec.feat_projection.bias).to_vec(),
+            scale_classifier: PackedB::from_nk(data(&spec.scale_classifier.weight), s, l),
+            scale_bias: data(&spec.scale_classifier.bias).to_vec(),
             decoder: Decoder::new(weights),
             config,
         }
@@ -172,25 +145,16 @@ impl CpuBackend {
         camera: &ModelCamera,
         on_stage: &mut dyn FnMut(Stage),
     ) -> Result<Prediction, ForwardError> {
-        let (h, w) = (camera.height, camera.width);
-        if image.shape() != [3, h, w] {
-            return Err(ForwardError::Shape {
-                shape: image.shape().to_vec(),
-                height: h,
-                width: w,
-            });
-        }
-        let p = self.config.vit.patch_size;
-        let (hp, wp) = (h / p, w / p);
-        if hp == 0 || wp == 0 {
-            return Err(ForwardError::TooSmall {
-                width: w,
-                height: h,
-                patch: p,
-            });
-        }
+        let grid = InputGrid::new(image, camera, self.config.vit.patch_size)?;
+        let InputGrid {
+            h,
+            w,
+            hp,
+            wp,
+            nh,
+            nw,
+        } = grid;
         // Nearest resize to a multiple of the patch, then ImageNet norm.
-        let (nh, nw) = (hp * p, wp * p);
         let src = image.data();
         let mut x = vec![0.0f32; 3 * nh * nw];
         for c in 0..3 {
@@ -250,9 +214,7 @@ impl CpuBackend {
         };
 
         on_stage(Stage::Bev);
-        // MIA rescales both axes by wp/W.
-        let k = wp as f64 / w as f64;
-        let fcam = camera.scaled(k, k, wp, hp);
+        let fcam = grid.feature_camera(camera);
         let bev_cfg = &self.config.bev;
         let polar = projection::polar(&features, &scales, fcam.fy as f32, bev_cfg);
         let (bev, valid_full) =

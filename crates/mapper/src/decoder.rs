@@ -9,7 +9,7 @@ use crate::ops::conv::Conv2d;
 use crate::ops::norm::instance_norm_hwc;
 use crate::ops::resize::resize_bilinear_hwc;
 use crate::projection::Map;
-use crate::vit::tensor;
+use crate::spec::{BatchNormTensors, ConvTensors, ResBlockTensors, TensorSpec};
 use crate::weights::Weights;
 
 const BN_EPS: f64 = 1e-5;
@@ -37,54 +37,24 @@ pub struct ConvSpec {
 }
 
 impl ConvSpec {
-    /// A convolution followed by eval-mode BatchNorm, folded into one conv.
-    fn folded(weights: &Weights, conv: &str, bn: &str, stride: usize, pad: usize) -> Self {
-        let w = tensor(weights, &format!("decoder.{conv}.weight"));
+    /// The convolution `t` describes, with its BatchNorm (eval mode)
+    /// folded in where it has one.
+    fn new(weights: &Weights, t: &ConvTensors) -> Self {
+        let w = weights.tensor(&t.weight);
         let (cout, cin, k) = (w.shape()[0], w.shape()[1], w.shape()[2]);
-        let get = |p: &str| tensor(weights, &format!("decoder.{bn}.{p}")).data();
-        let (gamma, beta, mean, var) = (
-            get("weight"),
-            get("bias"),
-            get("running_mean"),
-            get("running_var"),
-        );
-        let per = cin * k * k;
-        let mut folded = w.data().to_vec();
-        let mut bias = vec![0.0f32; cout];
-        for o in 0..cout {
-            let s = f64::from(gamma[o]) / (f64::from(var[o]) + BN_EPS).sqrt();
-            folded[o * per..(o + 1) * per]
-                .iter_mut()
-                .for_each(|v| *v = (f64::from(*v) * s) as f32);
-            bias[o] = (f64::from(beta[o]) - f64::from(mean[o]) * s) as f32;
-        }
+        let mut weight = w.data().to_vec();
+        let bias = match &t.batch_norm {
+            Some(bn) => Some(fold(weights, bn, &mut weight)),
+            None => t.bias.as_ref().map(|b| weights.tensor(b).data().to_vec()),
+        };
         Self {
-            weight: folded,
-            bias: Some(bias),
-            cout,
-            cin,
-            k,
-            stride,
-            pad,
-        }
-    }
-
-    fn plain(weights: &Weights, name: &str, stride: usize, pad: usize, with_bias: bool) -> Self {
-        let w = tensor(weights, &format!("decoder.{name}.weight"));
-        let (cout, cin, k) = (w.shape()[0], w.shape()[1], w.shape()[2]);
-        let bias = with_bias.then(|| {
-            tensor(weights, &format!("decoder.{name}.bias"))
-                .data()
-                .to_vec()
-        });
-        Self {
-            weight: w.data().to_vec(),
+            weight,
             bias,
             cout,
             cin,
             k,
-            stride,
-            pad,
+            stride: t.stride,
+            pad: t.pad,
         }
     }
 
@@ -101,6 +71,29 @@ impl ConvSpec {
     }
 }
 
+/// Folds eval-mode BatchNorm into the `(cout, …)` weights before it;
+/// returns the bias it leaves.
+fn fold(weights: &Weights, bn: &BatchNormTensors, weight: &mut [f32]) -> Vec<f32> {
+    let get = |t: &TensorSpec| weights.tensor(t).data();
+    let (gamma, beta, mean, var) = (
+        get(&bn.weight),
+        get(&bn.bias),
+        get(&bn.running_mean),
+        get(&bn.running_var),
+    );
+    let cout = gamma.len();
+    let per = weight.len() / cout.max(1);
+    let mut bias = vec![0.0f32; cout];
+    for o in 0..cout {
+        let s = f64::from(gamma[o]) / (f64::from(var[o]) + BN_EPS).sqrt();
+        weight[o * per..(o + 1) * per]
+            .iter_mut()
+            .for_each(|v| *v = (f64::from(*v) * s) as f32);
+        bias[o] = (f64::from(beta[o]) - f64::from(mean[o]) * s) as f32;
+    }
+    bias
+}
+
 /// A torchvision `BasicBlock`'s convolutions.
 #[derive(Debug, Clone)]
 pub struct BlockSpec {
@@ -113,31 +106,11 @@ pub struct BlockSpec {
 }
 
 impl BlockSpec {
-    fn new(weights: &Weights, name: &str, stride: usize, downsample: bool) -> Self {
+    fn new(weights: &Weights, t: &ResBlockTensors) -> Self {
         Self {
-            conv1: ConvSpec::folded(
-                weights,
-                &format!("{name}.conv1"),
-                &format!("{name}.bn1"),
-                stride,
-                1,
-            ),
-            conv2: ConvSpec::folded(
-                weights,
-                &format!("{name}.conv2"),
-                &format!("{name}.bn2"),
-                1,
-                1,
-            ),
-            downsample: downsample.then(|| {
-                ConvSpec::folded(
-                    weights,
-                    &format!("{name}.downsample.0"),
-                    &format!("{name}.downsample.1"),
-                    stride,
-                    0,
-                )
-            }),
+            conv1: ConvSpec::new(weights, &t.conv1),
+            conv2: ConvSpec::new(weights, &t.conv2),
+            downsample: t.downsample.as_ref().map(|d| ConvSpec::new(weights, d)),
         }
     }
 }
@@ -161,20 +134,17 @@ pub struct DecoderSpec {
 impl DecoderSpec {
     /// Reads and folds the decoder's weights.
     pub fn new(weights: &Weights) -> Self {
-        let layer = |i: usize, stride: usize| {
-            [
-                BlockSpec::new(weights, &format!("layer{i}.0"), stride, i > 1),
-                BlockSpec::new(weights, &format!("layer{i}.1"), 1, false),
-            ]
-        };
-        let up =
-            |name: &str| ConvSpec::plain(weights, &format!("{name}.upsample_layer.1"), 1, 0, false);
+        let t = &weights.spec().decoder;
+        let conv = |c: &ConvTensors| ConvSpec::new(weights, c);
         Self {
-            first: ConvSpec::folded(weights, "first_conv", "bn1", 2, 3),
-            layers: [layer(1, 1), layer(2, 2), layer(3, 2)],
-            up: [up("up3_skip"), up("up2_skip"), up("up1_skip")],
-            head_conv: ConvSpec::plain(weights, "segmentation_head.0", 1, 1, false),
-            head_out: ConvSpec::plain(weights, "segmentation_head.4", 1, 0, true),
+            first: conv(&t.first),
+            layers: t
+                .layers
+                .each_ref()
+                .map(|l| l.each_ref().map(|b| BlockSpec::new(weights, b))),
+            up: t.up.each_ref().map(conv),
+            head_conv: conv(&t.head_conv),
+            head_out: conv(&t.head_out),
         }
     }
 }

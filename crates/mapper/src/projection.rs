@@ -154,20 +154,23 @@ pub fn cartesian(polar: &Map, fx: f32, cx: f32, bev: &BevConfig) -> (Map, Vec<bo
     )
 }
 
+/// The four bilinear corners one BEV cell reads, each (polar row, polar
+/// column, weight), `None` where a corner falls outside the polar map.
+pub type CellTaps = [Option<(usize, usize, f32)>; 4];
+
 /// Bilinear corners each BEV cell (row-major `Z × X`) reads from an
-/// `nz × wf` polar map, as (polar row, polar column, weight) in
-/// `grid_sample`'s summation order, and the frustum mask.
+/// `nz × wf` polar map, in `grid_sample`'s summation order, and the
+/// frustum mask.
 ///
 /// Only the camera decides them, so backends share this host-side
 /// computation: the mask is then bit-identical everywhere.
-#[allow(clippy::type_complexity)]
 pub fn cartesian_taps(
     nz: usize,
     wf: usize,
     fx: f32,
     cx: f32,
     bev: &BevConfig,
-) -> (Vec<[Option<(usize, usize, f32)>; 4]>, Vec<bool>) {
+) -> (Vec<CellTaps>, Vec<bool>) {
     let step = bev.step();
     let nx = bev.num_columns();
     let mut taps = Vec::with_capacity(nz * nx);

@@ -6,7 +6,7 @@
 //! state nor a copy of the whole file: it needs the end of the archive (the
 //! central directory), `data.pkl`, and the storages the state_dict points
 //! to — and of those only the storages of tensors the architecture reads:
-//! MIA's old confidence head ([`crate::config::LEGACY_TENSORS`]) and any
+//! MIA's old confidence head ([`crate::spec::LEGACY_TENSORS`]) and any
 //! other unused tensor are never fetched, and a checkpoint whose
 //! `hyper_parameters` disagree with mapit fails before its storages are.
 //! [`RangedCheckpoint`] says which byte ranges to fetch, in three
@@ -19,7 +19,6 @@
 //! [`MAX_RANGE_BYTES`], so the whole state_dict of MIA's ViT-B arrives in a
 //! few dozen requests and the optimizer's storages in none.
 
-use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
 use std::rc::Rc;
@@ -27,7 +26,10 @@ use std::rc::Rc;
 use mapit_core::zip::{self, Directory, EntryInfo, Tail};
 
 use crate::pickle::TensorRef;
-use crate::weights::{find_pickle, from_refs, state_dict_refs, Used, Weights, WeightsError};
+use crate::weights::checkpoint::{self, find_pickle, storage_entry};
+use crate::weights::select::Used;
+use crate::weights::source::Source;
+use crate::weights::{Weights, WeightsError};
 
 /// How much of the end of the file the first request asks for: the end
 /// records and, for small archives, the whole central directory.
@@ -202,12 +204,12 @@ impl RangedCheckpoint {
             .used
             .take()
             .ok_or_else(|| WeightsError::Ranged("the checkpoint's data.pkl was not read".into()))?;
-        from_refs(used, |key| {
+        Weights::validate(checkpoint::tensors(used, |key| {
             storages
                 .get(key)
-                .map(|b| Cow::Borrowed(b.as_slice()))
+                .map(|b| Source::copied(b.as_slice()))
                 .ok_or_else(|| format!("storage {key} was not fetched"))
-        })
+        })?)
     }
 
     fn advance(&mut self) -> Result<(), WeightsError> {
@@ -263,14 +265,10 @@ impl RangedCheckpoint {
             .ok_or_else(|| zip::ZipError::Missing(name.to_string()).into())
     }
 
-    fn storage_entry(&self, key: &str) -> String {
-        format!("{}data/{key}", self.prefix)
-    }
-
     fn after_pickle(&mut self) -> Result<(), WeightsError> {
         let (_, span) = self.fetched.pop_first().expect("one range fetched");
         let (pkl, _) = self.entry(&format!("{}data.pkl", self.prefix))?;
-        let used = Used::of_checkpoint(state_dict_refs(&zip::entry_bytes(pkl, &span)?)?)?;
+        let used = checkpoint::used_views(&zip::entry_bytes(pkl, &span)?)?;
         let mut keys: Vec<String> = used
             .tensors
             .values()
@@ -280,7 +278,7 @@ impl RangedCheckpoint {
         keys.dedup();
         let mut spans = Vec::new();
         for key in &keys {
-            let name = self.storage_entry(key);
+            let name = storage_entry(&self.prefix, key);
             let Ok((_, span)) = self.entry(&name) else {
                 let tensor = used
                     .tensors
@@ -310,7 +308,7 @@ impl RangedCheckpoint {
     fn after_storages(&mut self) -> Result<(), WeightsError> {
         let fetched = std::mem::take(&mut self.fetched);
         for key in &self.keys {
-            let (entry, span) = self.entry(&self.storage_entry(key))?;
+            let (entry, span) = self.entry(&storage_entry(&self.prefix, key))?;
             // The range holding this span starts at or before it.
             let (&start, bytes) = fetched
                 .range(..=span.start)

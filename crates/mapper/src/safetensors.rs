@@ -35,6 +35,8 @@ pub struct TensorView<'a> {
     pub shape: Vec<usize>,
     /// Little-endian element bytes.
     pub bytes: &'a [u8],
+    /// Where `bytes` start in the parsed buffer.
+    pub offset: usize,
 }
 
 impl TensorView<'_> {
@@ -129,6 +131,7 @@ pub fn parse(data: &[u8]) -> Result<BTreeMap<String, TensorView<'_>>, Safetensor
                 dtype,
                 shape,
                 bytes,
+                offset: header_end + begin,
             },
         );
     }

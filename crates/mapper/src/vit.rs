@@ -7,14 +7,12 @@
 //! input size.
 
 use crate::config::VitConfig;
-use crate::ops::activation::exp_nonpositive_lanes;
-use crate::ops::matmul::{
-    gemm_ex, gemm_packed_seq, pack_a_rows, Bias, Epilogue, MatRef, PackedB, MR,
-};
+use crate::ops::attention::{attend, HeadKv, QUERY_BLOCK};
+use crate::ops::matmul::{gemm_ex, gemm_rows, Bias, Epilogue, MatRef, PackedB, RowSource};
 use crate::ops::norm::layer_norm;
 use crate::ops::par;
 use crate::ops::resize::{resize_aa, Filter};
-use crate::ops::simd::{dispatch, with_scratch, Slot};
+use crate::spec::{BlockTensors, LinearTensors, NormTensors, TensorSpec};
 use crate::weights::Weights;
 
 pub(crate) const LN_EPS: f32 = 1e-6;
@@ -26,21 +24,14 @@ struct Linear {
 }
 
 impl Linear {
-    fn new(weights: &Weights, name: &str) -> Self {
-        let w = tensor(weights, &format!("{name}.weight"));
+    fn new(weights: &Weights, t: &LinearTensors) -> Self {
+        let w = weights.tensor(&t.weight);
         let shape = w.shape();
         let (out, inp) = (shape[0], shape[1..].iter().product());
         Self {
             w: PackedB::from_nk(w.data(), out, inp),
-            b: tensor(weights, &format!("{name}.bias")).data().to_vec(),
+            b: weights.tensor(&t.bias).data().to_vec(),
         }
-    }
-
-    /// `x·Wᵀ + b` for `x` of `m` rows.
-    fn apply(&self, x: &[f32], m: usize) -> Vec<f32> {
-        let mut out = vec![0.0f32; m * self.w.n()];
-        self.apply_into(x, m, Epilogue::None, &mut out);
-        out
     }
 
     /// `epilogue(x·Wᵀ + b)` into `out` (`m × out_features`), which callers
@@ -62,16 +53,11 @@ impl Linear {
     }
 }
 
-pub(crate) fn tensor<'a>(weights: &'a Weights, name: &str) -> &'a crate::tensor::Tensor {
-    // Weights are validated against the same configuration before any
-    // module is built, so a miss here is a bug in this crate.
-    weights
-        .get(name)
-        .unwrap_or_else(|| panic!("validated weights lack {name}"))
-}
-
-fn vec_of(weights: &Weights, name: &str) -> Vec<f32> {
-    tensor(weights, name).data().to_vec()
+fn norm(weights: &Weights, t: &NormTensors) -> (Vec<f32>, Vec<f32>) {
+    (
+        weights.tensor(&t.weight).data().to_vec(),
+        weights.tensor(&t.bias).data().to_vec(),
+    )
 }
 
 #[derive(Debug, Clone)]
@@ -127,40 +113,26 @@ pub struct Vit {
 impl Vit {
     /// Builds the encoder from validated weights.
     pub fn new(weights: &Weights) -> Self {
-        let cfg = weights.config().vit.clone();
-        let p = "image_encoder.backbone_model.";
-        let blocks = (0..cfg.depth)
-            .map(|i| {
-                let b = format!("{p}blocks.{i}.");
-                Block {
-                    norm1: (
-                        vec_of(weights, &format!("{b}norm1.weight")),
-                        vec_of(weights, &format!("{b}norm1.bias")),
-                    ),
-                    qkv: Linear::new(weights, &format!("{b}attn.qkv")),
-                    proj: Linear::new(weights, &format!("{b}attn.proj")),
-                    ls1: vec_of(weights, &format!("{b}ls1.gamma")),
-                    norm2: (
-                        vec_of(weights, &format!("{b}norm2.weight")),
-                        vec_of(weights, &format!("{b}norm2.bias")),
-                    ),
-                    fc1: Linear::new(weights, &format!("{b}mlp.fc1")),
-                    fc2: Linear::new(weights, &format!("{b}mlp.fc2")),
-                    ls2: vec_of(weights, &format!("{b}ls2.gamma")),
-                }
-            })
-            .collect();
+        let t = &weights.spec().encoder;
+        let vec_of = |s: &TensorSpec| weights.tensor(s).data().to_vec();
+        let block = |b: &BlockTensors| Block {
+            norm1: norm(weights, &b.norm1),
+            qkv: Linear::new(weights, &b.qkv),
+            proj: Linear::new(weights, &b.proj),
+            ls1: vec_of(&b.ls1),
+            norm2: norm(weights, &b.norm2),
+            fc1: Linear::new(weights, &b.fc1),
+            fc2: Linear::new(weights, &b.fc2),
+            ls2: vec_of(&b.ls2),
+        };
         Self {
-            patch: Linear::new(weights, &format!("{p}patch_embed.proj")),
-            cls: vec_of(weights, &format!("{p}cls_token")),
-            pos: vec_of(weights, &format!("{p}pos_embed")),
-            registers: vec_of(weights, &format!("{p}register_tokens")),
-            norm: (
-                vec_of(weights, &format!("{p}norm.weight")),
-                vec_of(weights, &format!("{p}norm.bias")),
-            ),
-            blocks,
-            cfg,
+            patch: Linear::new(weights, &t.patch_embed),
+            cls: vec_of(&t.cls_token),
+            pos: vec_of(&t.pos_embed),
+            registers: vec_of(&t.register_tokens),
+            norm: norm(weights, &t.norm),
+            blocks: t.blocks.iter().map(block).collect(),
+            cfg: weights.config().vit.clone(),
         }
     }
 
@@ -186,22 +158,26 @@ impl Vit {
         let (h, w) = (hp * p, wp * p);
         assert_eq!(image.len(), 3 * h * w, "image size");
         let np = hp * wp;
-        // Patchify in the conv weight's (c, ky, kx) order.
-        let kdim = 3 * p * p;
-        let mut patches = vec![0.0f32; np * kdim];
-        for py in 0..hp {
-            for px in 0..wp {
-                let row = &mut patches[(py * wp + px) * kdim..(py * wp + px + 1) * kdim];
-                for c in 0..3 {
-                    for ky in 0..p {
-                        let src = c * h * w + (py * p + ky) * w + px * p;
-                        row[(c * p + ky) * p..(c * p + ky) * p + p]
-                            .copy_from_slice(&image[src..src + p]);
-                    }
-                }
-            }
-        }
-        let embedded = self.patch.apply(&patches, np);
+        // The patch embedding is a stride-p convolution: each patch, in the
+        // conv weight's (c, ky, kx) order, is gathered as a row of the
+        // product's left operand while it is packed.
+        let patches = PatchRows {
+            image,
+            h,
+            w,
+            p,
+            wp,
+            rows: np,
+        };
+        let mut embedded = vec![0.0f32; np * e];
+        gemm_rows(
+            patches,
+            &self.patch.w,
+            Bias::Col(&self.patch.b),
+            Epilogue::None,
+            &mut embedded,
+            e,
+        );
         let pos = self.pos_embed(hp, wp);
         let n = 1 + r + np;
         let mut x = vec![0.0f32; n * e];
@@ -254,67 +230,39 @@ impl Vit {
         let d = e / heads;
         scratch.qkv.resize(n * 3 * e, 0.0);
         blk.qkv.apply_into(x, n, Epilogue::None, &mut scratch.qkv);
-        let qkv = &mut scratch.qkv[..];
-        let scale = (d as f32).powf(-0.5);
-        // Scaling q before the product, as DINOv2 does.
-        par::for_each_chunk(qkv, 64 * 3 * e, |_, rows| {
-            for row in rows.chunks_exact_mut(3 * e) {
-                row[..e].iter_mut().for_each(|v| *v *= scale);
-            }
-        });
         let qkv = &scratch.qkv[..];
-        // K of every head packed as the left operand of Sᵀ = K·Qᵀ and V as
-        // the right operand of P·V, the heads in parallel.
-        let mut packed: Vec<Option<(Vec<f32>, PackedB)>> = vec![None; heads];
+        // Every head's keys and values packed once, the heads in parallel.
+        let mut packed: Vec<Option<HeadKv>> = vec![None; heads];
         par::for_each_chunk(&mut packed, 1, |hd, slot| {
-            let k = pack_a_rows(
-                MatRef {
-                    data: &qkv[e + hd * d..],
-                    m: n,
-                    stride: 3 * e,
-                },
-                d,
-            );
-            let v = PackedB::from_fn(n, d, |kk, j| qkv[kk * 3 * e + 2 * e + hd * d + j]);
-            slot[0] = Some((k, v));
+            let rows = |at: usize| MatRef {
+                data: &qkv[at + hd * d..],
+                m: n,
+                stride: 3 * e,
+            };
+            slot[0] = Some(HeadKv::new(rows(e), rows(2 * e), d));
         });
-        // Blocks of query rows, so each block's scores (rows × n) stay in
-        // cache from the product through the softmax to the product with V,
-        // instead of an n × n matrix going through memory three times. All
-        // (head, block) pairs form one parallel loop, so the threads stay
-        // balanced; each writes its own rows of a head-major output.
-        //
-        // The scores are computed transposed, Sᵀ = K·Qᵀ (n × rows): the
-        // softmax over keys then runs down the columns, vectorised across
-        // the block's queries, and writes the probabilities directly in the
-        // packed layout of P·V's left operand, so nothing is transposed or
-        // repacked.
-        const ROWS: usize = ATTENTION_ROWS;
+        // All (head, query block) pairs form one parallel loop, so the
+        // threads stay balanced; each writes its own rows of a head-major
+        // output.
+        const ROWS: usize = QUERY_BLOCK;
         let blocks = n.div_ceil(ROWS);
         let stride = blocks * ROWS * d;
+        // Scaling q before the product, as DINOv2 does; folded into the
+        // copy that transposes it.
+        let scale = (d as f32).powf(-0.5);
         scratch.per_head.resize(heads * stride, 0.0);
         par::for_each_chunk(&mut scratch.per_head, ROWS * d, |task, out| {
             let (hd, b) = (task / blocks, task % blocks);
             let r0 = b * ROWS;
             let rows = ROWS.min(n - r0);
-            let (kpack, v) = packed[hd].as_ref().expect("packed above");
-            let qt = PackedB::from_fn(d, rows, |kk, j| qkv[(r0 + j) * 3 * e + hd * d + kk]);
-            let ppack_len = rows.div_ceil(MR) * MR * n;
-            with_scratch(Slot::Scores, rows * n + ppack_len, |buf| {
-                let (st, ppack) = buf.split_at_mut(rows * n);
-                gemm_packed_seq(kpack, n, &qt, Bias::None, st, rows);
-                let mut inv = [0.0f32; ROWS];
-                dispatch(
-                    #[inline(always)]
-                    || softmax_columns(st, rows, ppack, &mut inv[..rows]),
-                );
-                gemm_packed_seq(ppack, rows, v, Bias::None, out, d);
-                // The softmax's normalisation, applied to the d products
-                // instead of the n probabilities of each row.
-                for (o, &i) in out.chunks_exact_mut(d).zip(&inv[..rows]) {
-                    o.iter_mut().for_each(|v| *v *= i);
-                }
-            });
+            let kv = packed[hd].as_ref().expect("packed above");
+            let q = MatRef {
+                data: &qkv[r0 * 3 * e + hd * d..],
+                m: rows,
+                stride: 3 * e,
+            };
+            let qt = PackedB::from_transposed(q, d, scale);
+            attend(kv, &qt, out, d);
         });
         scratch.merged.resize(n * e, 0.0);
         let per_head = &scratch.per_head;
@@ -330,56 +278,38 @@ impl Vit {
     }
 }
 
-/// Query rows per attention block: exactly 3 column panels of Qᵀ and 8 row
-/// panels of P, and a 1301-key block's scores and probabilities (2 × 500
-/// KB) still fit L2 next to K and V.
-const ATTENTION_ROWS: usize = 96;
+/// The patches of a planar `(3, h, w)` image as rows of `3·p·p` values
+/// (channel, then patch row, then column), patch `py·wp + px` first at
+/// `(py·p, px·p)`.
+#[derive(Clone, Copy)]
+struct PatchRows<'a> {
+    image: &'a [f32],
+    h: usize,
+    w: usize,
+    p: usize,
+    wp: usize,
+    rows: usize,
+}
 
-/// Softmax over the keys of a transposed score block `st` (`n × rows`,
-/// one column per query), unnormalised: `e^(s − max)` is written into
-/// `ppack` in the packed-`A` layout of [`gemm_packed_seq`] (`rows × n`,
-/// padding rows zeroed) and `1/Σ` of each query into `inv`.
-#[inline(always)]
-fn softmax_columns(st: &[f32], rows: usize, ppack: &mut [f32], inv: &mut [f32]) {
-    const MAXQ: usize = ATTENTION_ROWS;
-    assert!(rows <= MAXQ);
-    let n = st.len() / rows;
-    // Column maxima, then e^(s − max) and the sums, both row by row of Sᵀ
-    // so every inner loop runs over contiguous queries. (`if >` rather than
-    // `f32::max`, whose NaN rule LLVM does not vectorise; NaN scores are
-    // skipped either way.)
-    let mut max = [f32::NEG_INFINITY; MAXQ];
-    for row in st.chunks_exact(rows) {
-        for (m, &s) in max.iter_mut().zip(row) {
-            *m = if s > *m { s } else { *m };
-        }
+impl RowSource for PatchRows<'_> {
+    fn rows(&self) -> usize {
+        self.rows
     }
-    // f64 sums: 1301 terms in f32 could lose ~1e-5 relative in the worst
-    // case; the extra cost is one vector add per eight queries and key.
-    let mut sum = [0.0f64; MAXQ];
-    // Lanes past `rows` stay −inf, so e^x = 0: the packed layout's padding
-    // rows.
-    let mut ex = [f32::NEG_INFINITY; MAXQ];
-    for (kk, row) in st.chunks_exact(rows).enumerate() {
-        for ((x, &s), &m) in ex.iter_mut().zip(row).zip(&max) {
-            *x = s - m;
+
+    fn segment<'a>(&'a self, i: usize, k0: usize, tmp: &'a mut [f32]) -> &'a [f32] {
+        let (py, px, p) = (i / self.wp, i % self.wp, self.p);
+        let end = k0 + tmp.len();
+        let mut col = k0;
+        while col < end {
+            // One run of a patch row: (c, ky), columns kx.. of p.
+            let (line, kx) = (col / p, col % p);
+            let (c, ky) = (line / p, line % p);
+            let run = (p - kx).min(end - col);
+            let at = c * self.h * self.w + (py * p + ky) * self.w + px * p + kx;
+            tmp[col - k0..col - k0 + run].copy_from_slice(&self.image[at..at + run]);
+            col += run;
         }
-        ex[rows..].fill(f32::NEG_INFINITY);
-        exp_nonpositive_lanes(&mut ex);
-        for (acc, &x) in sum.iter_mut().zip(&ex[..rows]) {
-            *acc += f64::from(x);
-        }
-        for (p, chunk) in ex[..rows.div_ceil(MR) * MR].chunks_exact(MR).enumerate() {
-            ppack[p * MR * n + kk * MR..p * MR * n + (kk + 1) * MR].copy_from_slice(chunk);
-        }
-    }
-    for (i, (&s, &m)) in inv.iter_mut().zip(sum.iter().zip(max.iter())) {
-        // A query whose scores are all −inf or NaN gets NaN, as in PyTorch.
-        *i = if m.is_finite() {
-            (1.0 / s) as f32
-        } else {
-            f32::NAN
-        };
+        tmp
     }
 }
 
@@ -393,10 +323,14 @@ struct AttentionScratch {
 
 /// `x[t][c] += gamma[c] · y[t][c]` (LayerScale then the residual add).
 fn add_scaled_rows(x: &mut [f32], y: &[f32], gamma: &[f32]) {
+    const ROWS: usize = 64;
     let e = gamma.len();
-    for (xr, yr) in x.chunks_exact_mut(e).zip(y.chunks_exact(e)) {
-        for ((xv, &yv), &g) in xr.iter_mut().zip(yr).zip(gamma) {
-            *xv += g * yv;
+    par::for_each_chunk(x, ROWS * e, |c, xs| {
+        let ys = &y[c * ROWS * e..];
+        for (xr, yr) in xs.chunks_exact_mut(e).zip(ys.chunks_exact(e)) {
+            for ((xv, &yv), &g) in xr.iter_mut().zip(yr).zip(gamma) {
+                *xv += g * yv;
+            }
         }
-    }
+    });
 }

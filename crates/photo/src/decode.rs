@@ -3,10 +3,13 @@
 
 use std::io::Cursor;
 
+use image::metadata::Orientation;
 use image::{DynamicImage, ImageDecoder, ImageFormat, ImageReader, Limits};
 
+use crate::error::PhotoError;
 use crate::exif::{Exif, ExifError};
-use crate::{orient, Orientation, PhotoError, Rgb8Image};
+use crate::orient;
+use crate::rgb8::Rgb8Image;
 
 /// A decoded photo, upright.
 #[derive(Debug, Clone, PartialEq)]

@@ -20,6 +20,8 @@
 //!   upright image + the intrinsics of the upright image.
 //! - [`resample`]: OpenCV's bilinear `remap` and `INTER_AREA` resize,
 //!   bit-exact, which the undistortion in `mapit-mapillary` is built on.
+//! - `rgb8` ([`Rgb8Image`], the pixels all of these take and give) and
+//!   `error` ([`PhotoError`]), which the others share.
 //!
 //! # Why these libraries
 //! Decoding and orientation use the `image` crate (JPEG through zune-jpeg
@@ -59,101 +61,14 @@
 #![warn(missing_docs)]
 
 mod decode;
+mod error;
 pub mod exif;
 pub mod orient;
 pub mod resample;
+mod rgb8;
 
 pub use decode::{decode, decode_rgb, Photo};
+pub use error::PhotoError;
 pub use exif::Exif;
 pub use image::metadata::Orientation;
-
-/// Why a photo could not be decoded or an image operation refused its input.
-#[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
-pub enum PhotoError {
-    /// Neither a JPEG SOI marker nor a PNG signature.
-    #[error("not a JPEG or PNG file")]
-    NotAnImage,
-    /// A format this build leaves out (PNG without the `png` feature).
-    #[error("{0} files are not supported in this build")]
-    Unsupported(&'static str),
-    /// The header claims a size over the limit.
-    #[error("{format} of {width}×{height} is larger than {max} px on a side")]
-    TooLarge {
-        /// `"JPEG"` or `"PNG"`.
-        format: &'static str,
-        /// Claimed width.
-        width: u32,
-        /// Claimed height.
-        height: u32,
-        /// The limit.
-        max: u32,
-    },
-    /// The decoder refused the data.
-    #[error("{format} does not decode: {message}")]
-    Corrupt {
-        /// `"JPEG"` or `"PNG"`.
-        format: &'static str,
-        /// The decoder's reason.
-        message: String,
-    },
-    /// A pixel buffer whose length does not match its size.
-    #[error("image buffer of {len} bytes does not hold {width}×{height}×3")]
-    Buffer {
-        /// Bytes given.
-        len: usize,
-        /// Width.
-        width: u32,
-        /// Height.
-        height: u32,
-    },
-    /// Sampling maps whose lengths do not match the map's size.
-    #[error("sampling map {width}×{height} has {len_x} x and {len_y} y entries")]
-    Map {
-        /// Width.
-        width: u32,
-        /// Height.
-        height: u32,
-        /// `map_x.len()`.
-        len_x: usize,
-        /// `map_y.len()`.
-        len_y: usize,
-    },
-}
-
-/// An 8-bit, 3-channel image, row-major, interleaved (RGB or BGR: every
-/// operation here is per channel).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Rgb8Image {
-    /// Width, px.
-    pub width: u32,
-    /// Height, px.
-    pub height: u32,
-    /// `width·height·3` bytes.
-    pub data: Vec<u8>,
-}
-
-impl Rgb8Image {
-    /// An image from its bytes, checked against its size.
-    pub fn new(width: u32, height: u32, data: Vec<u8>) -> Result<Self, PhotoError> {
-        let img = Rgb8Image {
-            width,
-            height,
-            data,
-        };
-        img.check()?;
-        Ok(img)
-    }
-
-    /// Checks that the buffer holds exactly `width·height·3` bytes (the
-    /// fields are public, so an image can be built without [`Rgb8Image::new`]).
-    pub fn check(&self) -> Result<(), PhotoError> {
-        if self.data.len() as u64 != u64::from(self.width) * u64::from(self.height) * 3 {
-            return Err(PhotoError::Buffer {
-                len: self.data.len(),
-                width: self.width,
-                height: self.height,
-            });
-        }
-        Ok(())
-    }
-}
+pub use rgb8::Rgb8Image;

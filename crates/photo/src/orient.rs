@@ -23,9 +23,11 @@
 //! (5–8) so do `fx` and `fy`. The mirrored cases (2, 4, 5, 7) keep positive
 //! focal lengths: the result is the pinhole camera of the mirrored picture.
 
+use image::metadata::Orientation;
 use image::{DynamicImage, RgbImage};
 
-use crate::{Orientation, PhotoError, Rgb8Image};
+use crate::error::PhotoError;
+use crate::rgb8::Rgb8Image;
 
 /// The pixels of `image` (as stored) turned upright by `orientation`.
 pub fn orient_image(image: Rgb8Image, orientation: Orientation) -> Result<Rgb8Image, PhotoError> {

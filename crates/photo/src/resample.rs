@@ -6,7 +6,8 @@
 //! `mapit-mapillary`'s), and a dataset only matches MIA's if the pixels do.
 //! Nothing here knows about cameras.
 
-use crate::{PhotoError, Rgb8Image};
+use crate::error::PhotoError;
+use crate::rgb8::Rgb8Image;
 
 /// Where every destination pixel samples the source: `map_x`/`map_y` are
 /// row-major `width·height` source coordinates (pixel-index convention, as

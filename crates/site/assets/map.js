@@ -1,11 +1,13 @@
 /* mapit dataset site: the map of all images, coloured by split.
  *
  * Reads the per-place point files (data/points-<place>.js, which push onto
- * window.mapitPoints) and draws them with MapLibre GL JS on a blank
- * background; OpenStreetMap raster tiles are an optional layer, off until
- * the reader turns them on, so the map makes no third-party request by
- * itself. Where MapLibre cannot start (no WebGL, script blocked) the static
- * SVG plots the generator drew stay in place of the map.
+ * window.mapitPoints; a big place's file holds an overview and the list of
+ * its tiles, data/points-<place>/<n>.js, loaded as the map shows their
+ * area) and draws them with MapLibre GL JS on a blank background;
+ * OpenStreetMap raster tiles are an optional layer, off until the reader
+ * turns them on, so the map makes no third-party request by itself.
+ * Where MapLibre cannot start (no WebGL, script blocked) the static SVG
+ * plots the generator drew stay in place of the map.
  *
  * No inline script anywhere: the page's Content-Security-Policy allows
  * scripts from the site itself only, and configuration comes in data-*
@@ -42,29 +44,54 @@
 
   // Points come as integer 1e-5 degree steps, the first absolute and the
   // rest relative to the one before: a third of the size of plain JSON.
+  function grow(b, x) {
+    return b ? [Math.min(b[0], x[0]), Math.min(b[1], x[1]), Math.max(b[2], x[2]), Math.max(b[3], x[3])] : x.slice();
+  }
+
+  // Appends the points of a place's script or of one of its tiles.
+  function addPoints(p, part, features) {
+    var lon = 0, lat = 0, b = null;
+    for (var i = 0; i < part.ids.length; i++) {
+      lon += part.c[2 * i];
+      lat += part.c[2 * i + 1];
+      var x = lon / 1e5, y = lat / 1e5;
+      b = grow(b, [x, y, x, y]);
+      features.push({
+        type: 'Feature',
+        geometry: { type: 'Point', coordinates: [x, y] },
+        properties: { split: p.splits[part.s[i]], id: part.ids[i], place: p.slug, name: p.place }
+      });
+    }
+    return b;
+  }
+
   function decode() {
     var features = [];
     var bounds = {};
     var all = null;
     places.forEach(function (p) {
-      var lon = 0, lat = 0, b = null;
-      for (var i = 0; i < p.ids.length; i++) {
-        lon += p.c[2 * i];
-        lat += p.c[2 * i + 1];
-        var x = lon / 1e5, y = lat / 1e5;
-        b = b ? [Math.min(b[0], x), Math.min(b[1], y), Math.max(b[2], x), Math.max(b[3], y)] : [x, y, x, y];
-        features.push({
-          type: 'Feature',
-          geometry: { type: 'Point', coordinates: [x, y] },
-          properties: { split: p.splits[p.s[i]], id: p.ids[i], place: p.slug, name: p.place }
-        });
-      }
+      var b = addPoints(p, p, features);
+      // A big place lists its tiles with their boxes: the place's extent
+      // is known before any tile loads.
+      (p.tiles || []).forEach(function (t) { b = grow(b, t.b.map(function (v) { return v / 1e5; })); });
       if (b) {
         bounds[p.slug] = b;
-        all = all ? [Math.min(all[0], b[0]), Math.min(all[1], b[1]), Math.max(all[2], b[2]), Math.max(all[3], b[3])] : b.slice();
+        all = grow(all, b);
       }
     });
     return { fc: { type: 'FeatureCollection', features: features }, bounds: bounds, all: all };
+  }
+
+  // Tiles of big places load as the map shows their area, while the
+  // points they would add stay under this budget; zoomed further out, the
+  // places' overview points stand for them.
+  var TILE_BUDGET = 60000;
+  var requested = {};
+  function total() {
+    return places.reduce(function (n, p) { return n + (p.total || p.ids.length); }, 0);
+  }
+  function shown(features) {
+    return features.length + ' of ' + total() + ' images shown';
   }
 
   function fit(map, b) {
@@ -139,9 +166,55 @@
     fit(map, data.all);
     fallback.hidden = true;
     if (controls) controls.hidden = false;
-    say(data.fc.features.length + ' images. Click a point to open its page.');
+    say(data.fc.features.length === total()
+      ? data.fc.features.length + ' images. Click a point to open its page.'
+      : shown(data.fc.features) + '; zoom in for the others. Click a point to open its page.');
     el.setAttribute('data-ready', 'true');
+    loadTiles();
   });
+
+  var bySlug = {};
+  places.forEach(function (p) { bySlug[p.slug] = p; });
+
+  // Tiles push themselves onto window.mapitTiles as they load.
+  function drain() {
+    var queue = window.mapitTiles || [];
+    window.mapitTiles = [];
+    queue.forEach(function (t) {
+      var p = bySlug[t.slug];
+      if (p) addPoints(p, t, data.fc.features);
+    });
+    var source = map.getSource('images');
+    if (source) source.setData(data.fc);
+    say(shown(data.fc.features) + '. Click a point to open its page.');
+  }
+
+  function loadTiles() {
+    var v = map.getBounds();
+    var view = [v.getWest(), v.getSouth(), v.getEast(), v.getNorth()];
+    var wanted = [];
+    var count = 0;
+    places.forEach(function (p) {
+      (p.tiles || []).forEach(function (t) {
+        var b = t.b.map(function (x) { return x / 1e5; });
+        if (b[2] < view[0] || b[0] > view[2] || b[3] < view[1] || b[1] > view[3]) return;
+        wanted.push([p, t]);
+        count += t.count;
+      });
+    });
+    if (count > TILE_BUDGET) return;
+    wanted.forEach(function (w) {
+      var key = w[0].slug + '/' + w[1].n;
+      if (requested[key]) return;
+      requested[key] = true;
+      var script = document.createElement('script');
+      script.src = w[0].dir + w[1].n + '.js';
+      script.onload = drain;
+      script.onerror = function () { say('Map: could not load ' + script.src); };
+      document.head.appendChild(script);
+    });
+  }
+  map.on('moveend', loadTiles);
 
   map.on('click', 'images', function (e) {
     var f = e.features && e.features[0];

@@ -67,6 +67,12 @@ pub struct SiteConfig {
     pub app_url: Option<String>,
     /// Named in the footer (`mapit 0.1.0`).
     pub generator: String,
+    /// Where the dataset's own files are, as a URL from the site root
+    /// ending in `/` (`../` for a site at `<dataset>/site/`): sample pages
+    /// then show the dataset's photo and link its masks, and the site makes
+    /// only the small pictures pages need (`mapit site --link-dataset`).
+    /// `None`: the site carries copies and works published alone.
+    pub dataset_url: Option<String>,
 }
 
 impl Default for SiteConfig {
@@ -77,6 +83,7 @@ impl Default for SiteConfig {
             tiles: Some(TileSource::osm()),
             app_url: None,
             generator: format!("mapit {}", env!("CARGO_PKG_VERSION")),
+            dataset_url: None,
         }
     }
 }

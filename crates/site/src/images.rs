@@ -4,44 +4,19 @@
 //! Thumbnails are area averages (each output pixel is the mean of the
 //! source pixels it covers, fractions included): a 4× reduction of a
 //! cobbled street then shows grey cobbles, not the moiré that point
-//! sampling gives. Mask pictures take their colours from
+//! sampling gives. The averaging is [`mapit_photo::resample::resize_area`],
+//! the resampler the data engine shrinks its photos with, so the project has
+//! one. Mask pictures take their colours from
 //! [`BevClass::color`](mapit_core::BevClass::color) through [`BevMask::to_rgb`], the one palette the
 //! CLI previews and the app use, so the legend on the site means the same
 //! thing as everywhere else.
 
-use mapit_core::mask::MASK_SIZE;
-use mapit_core::{BevMask, VisibilityMask};
+use mapit_core::mask::{MASK_SIZE, NUM_CLASSES};
+use mapit_core::{BevClass, BevMask, VisibilityMask};
+use mapit_photo::resample::resize_area;
+use mapit_photo::Rgb8Image;
 
 use crate::SiteError;
-
-/// An RGB8 picture, row-major.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Rgb8 {
-    /// Width in pixels.
-    pub width: usize,
-    /// Height in pixels.
-    pub height: usize,
-    /// `width·height·3` bytes.
-    pub data: Vec<u8>,
-}
-
-impl Rgb8 {
-    /// Checks that the data has the right length for the size.
-    pub fn new(width: usize, height: usize, data: Vec<u8>) -> Result<Rgb8, SiteError> {
-        if width == 0 || height == 0 || data.len() != width * height * 3 {
-            return Err(SiteError::ImageSize {
-                width,
-                height,
-                bytes: data.len(),
-            });
-        }
-        Ok(Rgb8 {
-            width,
-            height,
-            data,
-        })
-    }
-}
 
 /// Longest side of a gallery thumbnail, pixels (shown at about 240 CSS px;
 /// 320 keeps them sharp on 1.3× screens at ~20 KB each).
@@ -64,12 +39,11 @@ pub const MAX_SIDE: usize = 8192;
 
 /// Decodes a JPEG into RGB8 (greyscale and CMYK are converted); photos
 /// wider or taller than [`MAX_SIDE`] are refused.
-pub fn decode_jpeg(bytes: &[u8]) -> Result<Rgb8, SiteError> {
+pub fn decode_jpeg(bytes: &[u8]) -> Result<Rgb8Image, SiteError> {
     // MIA's photos are at most 2048 px; a header claiming more than
     // MAX_SIDE is refused before gigabytes are allocated for it.
-    let img = mapit_photo::decode_rgb(bytes, MAX_SIDE as u32)
-        .map_err(|e| SiteError::JpegDecode(e.to_string()))?;
-    Rgb8::new(img.width as usize, img.height as usize, img.data)
+    mapit_photo::decode_rgb(bytes, MAX_SIDE as u32)
+        .map_err(|e| SiteError::JpegDecode(e.to_string()))
 }
 
 /// The size of `width × height` scaled to fit in `max_side × max_side`,
@@ -86,78 +60,13 @@ pub fn fit(width: usize, height: usize, max_side: usize) -> (usize, usize) {
     )
 }
 
-/// For each output index along one axis, the source indices it covers and
-/// their weights (the covered fraction of each, normalised to sum to 1).
-fn area_weights(src: usize, dst: usize) -> Vec<Vec<(usize, f32)>> {
-    let scale = src as f64 / dst as f64;
-    (0..dst)
-        .map(|o| {
-            let (a, b) = (o as f64 * scale, ((o + 1) as f64 * scale).min(src as f64));
-            let mut w = Vec::new();
-            let mut i = a.floor() as usize;
-            while (i as f64) < b && i < src {
-                let cover = (b.min(i as f64 + 1.0) - a.max(i as f64)).max(0.0);
-                if cover > 0.0 {
-                    w.push((i, (cover / (b - a)) as f32));
-                }
-                i += 1;
-            }
-            w
-        })
-        .collect()
-}
-
-/// Area-average resampling to `width × height` (meant for reductions; an
-/// enlargement repeats pixels). Separable: rows first, then columns.
-pub fn downscale(img: &Rgb8, width: usize, height: usize) -> Rgb8 {
-    let (width, height) = (width.max(1), height.max(1));
-    if (width, height) == (img.width, img.height) {
-        return img.clone();
-    }
-    let wx = area_weights(img.width, width);
-    let wy = area_weights(img.height, height);
-    // Horizontal pass into f32, one row of the source at a time.
-    let mut tmp = vec![0f32; width * img.height * 3];
-    for y in 0..img.height {
-        let row = &img.data[y * img.width * 3..(y + 1) * img.width * 3];
-        for (x, ws) in wx.iter().enumerate() {
-            let mut acc = [0f32; 3];
-            for &(i, w) in ws {
-                for c in 0..3 {
-                    acc[c] += row[i * 3 + c] as f32 * w;
-                }
-            }
-            tmp[(y * width + x) * 3..][..3].copy_from_slice(&acc);
-        }
-    }
-    let mut out = vec![0u8; width * height * 3];
-    for (y, ws) in wy.iter().enumerate() {
-        for x in 0..width {
-            let mut acc = [0f32; 3];
-            for &(j, w) in ws {
-                for c in 0..3 {
-                    acc[c] += tmp[(j * width + x) * 3 + c] * w;
-                }
-            }
-            for c in 0..3 {
-                out[(y * width + x) * 3 + c] = acc[c].round().clamp(0.0, 255.0) as u8;
-            }
-        }
-    }
-    Rgb8 {
-        width,
-        height,
-        data: out,
-    }
-}
-
 /// Encodes RGB8 as a baseline JPEG, 4:2:0, standard Huffman tables.
 ///
 /// Optimised Huffman tables would save a few per cent, but zune-jpeg 0.4
 /// (the decoder the rest of mapit uses) rejects jpeg-encoder's optimised
 /// 4:2:0 output when the height is not a multiple of 16, although libjpeg
 /// reads it: standard tables keep every thumbnail readable by both.
-pub fn encode_jpeg(img: &Rgb8, quality: u8) -> Result<Vec<u8>, SiteError> {
+pub fn encode_jpeg(img: &Rgb8Image, quality: u8) -> Result<Vec<u8>, SiteError> {
     let (w, h) = (
         u16::try_from(img.width)
             .map_err(|_| SiteError::JpegEncode("wider than 65535 px".into()))?,
@@ -187,26 +96,85 @@ pub struct PhotoSet {
 /// Decodes a photo once and makes its thumbnail and page-sized version.
 pub fn photo_and_thumbnail(jpeg: &[u8]) -> Result<PhotoSet, SiteError> {
     let img = decode_jpeg(jpeg)?;
-    let (tw, th) = fit(img.width, img.height, THUMB_SIDE);
-    let small = downscale(&img, tw, th);
-    let mut thumb = encode_jpeg(&small, JPEG_QUALITY)?;
-    for q in [65, 50, 35] {
-        if thumb.len() <= THUMB_MAX_BYTES {
-            break;
-        }
-        thumb = encode_jpeg(&small, q)?;
-    }
-    let (pw, ph) = fit(img.width, img.height, PHOTO_SIDE);
-    let photo = if (pw, ph) == (img.width, img.height) {
+    let (w, h) = (img.width as usize, img.height as usize);
+    let thumb = thumb_of(&img, THUMB_SIDE, THUMB_MAX_BYTES)?;
+    let (pw, ph) = fit(w, h, PHOTO_SIDE);
+    let photo = if (pw, ph) == (w, h) {
         jpeg.to_vec()
     } else {
-        encode_jpeg(&downscale(&img, pw, ph), JPEG_QUALITY)?
+        encode_jpeg(&resize_area(&img, pw as u32, ph as u32)?, JPEG_QUALITY)?
     };
     Ok(PhotoSet {
         thumb,
         photo,
-        original: (img.width, img.height),
+        original: (w, h),
     })
+}
+
+/// The thumbnail of `img`: fitted in `side`, encoded at [`JPEG_QUALITY`]
+/// and again at lower qualities while it takes more than `max_bytes`.
+fn thumb_of(img: &Rgb8Image, side: usize, max_bytes: usize) -> Result<Vec<u8>, SiteError> {
+    let (tw, th) = fit(img.width as usize, img.height as usize, side);
+    let small = if (tw * 2, th * 2) == (img.width as usize, img.height as usize) {
+        halve(img)
+    } else {
+        resize_area(img, tw as u32, th as u32)?
+    };
+    let mut thumb = encode_jpeg(&small, JPEG_QUALITY)?;
+    for q in [65, 50, 35] {
+        if thumb.len() <= max_bytes {
+            break;
+        }
+        thumb = encode_jpeg(&small, q)?;
+    }
+    Ok(thumb)
+}
+
+/// [`resize_area`] to exactly half the size, with the same result (each
+/// pixel the 2 × 2 mean, rounded half up), a row pair at a time: MIA's
+/// photos halve to [`LINKED_THUMB_SIDE`], and this takes a tenth of the
+/// general path's time, which a million thumbnails notice.
+fn halve(img: &Rgb8Image) -> Rgb8Image {
+    let (w, h) = (img.width as usize / 2, img.height as usize / 2);
+    let stride = img.width as usize * 3;
+    let mut out = vec![0u8; w * h * 3];
+    for (y, o) in out.chunks_exact_mut(w * 3).enumerate() {
+        let a = &img.data[2 * y * stride..][..stride];
+        let b = &img.data[(2 * y + 1) * stride..][..stride];
+        for (x, o) in o.chunks_exact_mut(3).enumerate() {
+            let (p, q) = (&a[x * 6..x * 6 + 6], &b[x * 6..x * 6 + 6]);
+            for c in 0..3 {
+                let sum =
+                    u16::from(p[c]) + u16::from(p[c + 3]) + u16::from(q[c]) + u16::from(q[c + 3]);
+                o[c] = ((sum + 2) >> 2) as u8;
+            }
+        }
+    }
+    Rgb8Image {
+        width: w as u32,
+        height: h as u32,
+        data: out,
+    }
+}
+
+/// Longest side of a gallery thumbnail on a site that links the dataset's
+/// photos: a gallery card shows its photo 130 to 230 CSS px wide, and
+/// MIA's 512 px photos halve exactly, which the area average does in a
+/// fraction of the time of any other factor.
+pub const LINKED_THUMB_SIDE: usize = 256;
+
+/// Most bytes a [`LINKED_THUMB_SIDE`] thumbnail may take
+/// ([`THUMB_MAX_BYTES`] for its smaller area).
+pub const LINKED_THUMB_MAX_BYTES: usize = 19_000;
+
+/// The gallery thumbnail alone, for a site that shows the dataset's own
+/// photo on its sample pages.
+pub fn thumbnail(jpeg: &[u8]) -> Result<Vec<u8>, SiteError> {
+    thumb_of(
+        &decode_jpeg(jpeg)?,
+        LINKED_THUMB_SIDE,
+        LINKED_THUMB_MAX_BYTES,
+    )
 }
 
 /// Grey that hidden pixels are blended halfway towards, as in
@@ -231,17 +199,169 @@ fn rgb_png(width: usize, height: usize, rgb: &[u8]) -> Result<Vec<u8>, SiteError
 /// with pixels hidden from the camera shaded when `visibility` is given: the
 /// gallery's picture.
 pub fn mask_png(mask: &BevMask, visibility: Option<&VisibilityMask>) -> Result<Vec<u8>, SiteError> {
+    rgb_png(MASK_SIZE, MASK_SIZE, &shaded_rgb(mask, visibility))
+}
+
+/// A colour blended halfway towards the grey of hidden pixels.
+fn shade(c: [u8; 3]) -> [u8; 3] {
+    c.map(|v| ((v as u16 + HIDDEN_GREY) / 2) as u8)
+}
+
+/// The mask in the palette, hidden pixels blended towards grey.
+fn shaded_rgb(mask: &BevMask, visibility: Option<&VisibilityMask>) -> Vec<u8> {
     let mut rgb = mask.to_rgb();
     if let Some(v) = visibility {
         for (i, px) in rgb.chunks_exact_mut(3).enumerate() {
             if !v.is_visible(i / MASK_SIZE, i % MASK_SIZE) {
-                for c in px {
-                    *c = ((*c as u16 + HIDDEN_GREY) / 2) as u8;
+                px.copy_from_slice(&shade([px[0], px[1], px[2]]));
+            }
+        }
+    }
+    rgb
+}
+
+/// [`mask_png`]'s picture as an 8-bit palette PNG: the same pixels in
+/// fewer bytes and far less time, for a site that links the dataset (its
+/// gallery and its sample pages both show this one picture).
+pub fn mask_png_indexed(
+    mask: &BevMask,
+    visibility: Option<&VisibilityMask>,
+) -> Result<Vec<u8>, SiteError> {
+    // Entry 0 is the white ground, 1 + k the k-th class of the paint
+    // order; the same again shaded, for pixels hidden from the camera.
+    const SHADED: u8 = 1 + NUM_CLASSES as u8;
+    let plain: Vec<[u8; 3]> = std::iter::once([255, 255, 255])
+        .chain(BevClass::PAINT_ORDER.iter().map(|c| c.color()))
+        .collect();
+    let palette: Vec<[u8; 3]> = plain
+        .iter()
+        .copied()
+        .chain(plain.iter().map(|&c| shade(c)))
+        .collect();
+    // The entry of each set of channels (bit c for channel c): as in
+    // `BevMask::to_rgb`, the class painted last shows.
+    let mut top = [0u8; 1 << NUM_CLASSES];
+    for (set, t) in top.iter_mut().enumerate() {
+        *t = BevClass::PAINT_ORDER
+            .iter()
+            .rposition(|c| set & (1 << c.channel()) != 0)
+            .map_or(0, |k| k as u8 + 1);
+    }
+    let indices: Vec<u8> = mask
+        .as_bytes()
+        .chunks_exact(NUM_CLASSES)
+        .enumerate()
+        .map(|(i, px)| {
+            let set = px
+                .iter()
+                .enumerate()
+                .fold(0usize, |s, (c, &b)| s | (usize::from(b != 0) << c));
+            let hidden = visibility.is_some_and(|v| v.data[i] != mapit_core::mask::VISIBLE);
+            top[set] + if hidden { SHADED } else { 0 }
+        })
+        .collect();
+    indexed_png(
+        MASK_SIZE,
+        MASK_SIZE,
+        &palette,
+        png::BitDepth::Eight,
+        &indices,
+    )
+}
+
+/// [`visibility_png`]'s picture as a 1-bit palette PNG.
+pub fn visibility_png_indexed(v: &VisibilityMask) -> Result<Vec<u8>, SiteError> {
+    check_visibility(v)?;
+    let stride = MASK_SIZE.div_ceil(8);
+    let mut rows = vec![0u8; stride * MASK_SIZE];
+    for (row, bits) in v
+        .data
+        .chunks_exact(MASK_SIZE)
+        .zip(rows.chunks_exact_mut(stride))
+    {
+        for (px, byte) in row.chunks(8).zip(bits.iter_mut()) {
+            for (k, &x) in px.iter().enumerate() {
+                if x != mapit_core::mask::VISIBLE {
+                    *byte |= 0x80 >> k;
                 }
             }
         }
     }
-    rgb_png(MASK_SIZE, MASK_SIZE, &rgb)
+    indexed_png(
+        MASK_SIZE,
+        MASK_SIZE,
+        &[VISIBLE_RGB, HIDDEN_RGB],
+        png::BitDepth::One,
+        &rows,
+    )
+}
+
+/// Size above which a palette PNG is compressed again with zlib.
+const RECOMPRESS_ABOVE: usize = 6_000;
+
+/// A palette PNG of packed rows, with fdeflate's fastest deflate after
+/// each row's best filter: for a street mask, a tenth of the time of
+/// zlib's levels at about the same size (roads and blocks run across the
+/// rows, so a row is mostly the one above). A busy picture, which that
+/// deflate leaves large, is compressed again with zlib's default level.
+fn indexed_png(
+    width: usize,
+    height: usize,
+    palette: &[[u8; 3]],
+    depth: png::BitDepth,
+    rows: &[u8],
+) -> Result<Vec<u8>, SiteError> {
+    let fast = indexed_png_with(
+        width,
+        height,
+        palette,
+        depth,
+        rows,
+        png::DeflateCompression::FdeflateUltraFast,
+    )?;
+    if fast.len() <= RECOMPRESS_ABOVE {
+        return Ok(fast);
+    }
+    indexed_png_with(
+        width,
+        height,
+        palette,
+        depth,
+        rows,
+        png::DeflateCompression::Level(6),
+    )
+}
+
+fn indexed_png_with(
+    width: usize,
+    height: usize,
+    palette: &[[u8; 3]],
+    depth: png::BitDepth,
+    rows: &[u8],
+    deflate: png::DeflateCompression,
+) -> Result<Vec<u8>, SiteError> {
+    let mut out = Vec::new();
+    let err = |e: png::EncodingError| SiteError::PngEncode(e.to_string());
+    let mut e = png::Encoder::new(&mut out, width as u32, height as u32);
+    e.set_color(png::ColorType::Indexed);
+    e.set_depth(depth);
+    e.set_palette(palette.concat());
+    e.set_deflate_compression(deflate);
+    e.set_filter(png::Filter::Adaptive);
+    let mut w = e.write_header().map_err(err)?;
+    w.write_image_data(rows).map_err(err)?;
+    w.finish().map_err(err)?;
+    Ok(out)
+}
+
+fn check_visibility(v: &VisibilityMask) -> Result<(), SiteError> {
+    if v.data.len() != MASK_SIZE * MASK_SIZE {
+        return Err(SiteError::Mask(format!(
+            "visibility mask of {} values, expected 224 × 224",
+            v.data.len()
+        )));
+    }
+    Ok(())
 }
 
 /// Colour of visible pixels in the visibility picture.
@@ -251,12 +371,7 @@ pub const HIDDEN_RGB: [u8; 3] = [90, 90, 96];
 
 /// The visibility mask as a picture: visible white, hidden dark grey.
 pub fn visibility_png(v: &VisibilityMask) -> Result<Vec<u8>, SiteError> {
-    if v.data.len() != MASK_SIZE * MASK_SIZE {
-        return Err(SiteError::Mask(format!(
-            "visibility mask of {} values, expected 224 × 224",
-            v.data.len()
-        )));
-    }
+    check_visibility(v)?;
     let rgb: Vec<u8> = v
         .data
         .iter()
@@ -305,21 +420,24 @@ mod tests {
             .iter()
             .flat_map(|&v| px(v))
             .collect();
-        let img = Rgb8::new(4, 2, data).unwrap();
-        let d = downscale(&img, 2, 1);
+        let img = Rgb8Image::new(4, 2, data).unwrap();
+        let d = resize_area(&img, 2, 1).unwrap();
         assert_eq!(d.data, vec![25, 25, 25, 90, 90, 90]);
         // A non-integer ratio (3 → 2): weights 1, ½ | ½, 1 of [0, 90, 180].
-        let img = Rgb8::new(3, 1, [0, 90, 180].iter().flat_map(|&v| px(v)).collect()).unwrap();
-        assert_eq!(downscale(&img, 2, 1).data, vec![30, 30, 30, 150, 150, 150]);
+        let img = Rgb8Image::new(3, 1, [0, 90, 180].iter().flat_map(|&v| px(v)).collect()).unwrap();
+        assert_eq!(
+            resize_area(&img, 2, 1).unwrap().data,
+            vec![30, 30, 30, 150, 150, 150]
+        );
         // A uniform picture stays uniform at any size.
-        let img = Rgb8::new(97, 61, [37, 120, 201].repeat(97 * 61)).unwrap();
-        let d = downscale(&img, 13, 7);
+        let img = Rgb8Image::new(97, 61, [37, 120, 201].repeat(97 * 61)).unwrap();
+        let d = resize_area(&img, 13, 7).unwrap();
         assert!(d.data.chunks(3).all(|c| c == [37, 120, 201]));
         // A fine checkerboard averages to mid grey instead of aliasing.
         let cb: Vec<u8> = (0..64 * 64)
             .flat_map(|i| px(if (i % 64 + i / 64) % 2 == 0 { 0 } else { 255 }))
             .collect();
-        let d = downscale(&Rgb8::new(64, 64, cb).unwrap(), 5, 5);
+        let d = resize_area(&Rgb8Image::new(64, 64, cb).unwrap(), 5, 5).unwrap();
         assert!(
             d.data.iter().all(|&v| (118..=137).contains(&v)),
             "{:?}",
@@ -346,7 +464,8 @@ mod tests {
         assert_eq!(set.photo, jpeg);
         // The thumbnail looks like the photo: mean colours agree.
         let orig = decode_jpeg(&jpeg).unwrap();
-        let mean = |i: &Rgb8| i.data.iter().map(|&v| v as f64).sum::<f64>() / i.data.len() as f64;
+        let mean =
+            |i: &Rgb8Image| i.data.iter().map(|&v| v as f64).sum::<f64>() / i.data.len() as f64;
         assert!((mean(&orig) - mean(&t)).abs() < 3.0);
         assert!(matches!(
             photo_and_thumbnail(b"\xFF\xD8garbage"),
@@ -370,9 +489,9 @@ mod tests {
                 (x >> 24) as u8
             })
             .collect();
-        let img = Rgb8::new(640, 480, noise).unwrap();
+        let img = Rgb8Image::new(640, 480, noise).unwrap();
         let jpeg = encode_jpeg(&img, 95).unwrap();
-        let first = encode_jpeg(&downscale(&img, 320, 240), JPEG_QUALITY).unwrap();
+        let first = encode_jpeg(&resize_area(&img, 320, 240).unwrap(), JPEG_QUALITY).unwrap();
         assert!(
             first.len() > THUMB_MAX_BYTES,
             "noise should not fit at full quality"
@@ -385,7 +504,7 @@ mod tests {
 
     #[test]
     fn oversized_headers_are_refused() {
-        let img = Rgb8::new(16, 16, [1, 2, 3].repeat(256)).unwrap();
+        let img = Rgb8Image::new(16, 16, [1, 2, 3].repeat(256)).unwrap();
         let mut jpeg = encode_jpeg(&img, 90).unwrap();
         // SOF0: FF C0, length (2), precision (1), height (2), width (2).
         let sof = jpeg.windows(2).position(|w| w == [0xFF, 0xC0]).unwrap();
@@ -398,7 +517,7 @@ mod tests {
         // Sizes that are not whole 16-pixel MCUs included (zune-jpeg
         // rejects optimised Huffman tables there; see encode_jpeg).
         for (w, h) in [(16, 8), (17, 9), (1, 1), (320, 240), (33, 7)] {
-            let img = Rgb8::new(w, h, [200, 30, 40].repeat(w * h)).unwrap();
+            let img = Rgb8Image::new(w, h, [200, 30, 40].repeat((w * h) as usize)).unwrap();
             let back = decode_jpeg(&encode_jpeg(&img, 90).unwrap()).unwrap();
             assert_eq!((back.width, back.height), (w, h));
             assert!(back
@@ -431,5 +550,69 @@ mod tests {
         assert!(visibility_png(&VisibilityMask { data: vec![0; 3] }).is_err());
         let p = preview_png(&m, Some(&vis), "x");
         assert!(p.starts_with(b"\x89PNG"));
+    }
+
+    #[test]
+    fn palette_pictures_have_the_same_pixels_in_fewer_bytes() {
+        let mut m = BevMask::new();
+        for r in 0..224 {
+            for c in 0..224 {
+                let k =
+                    [BevClass::Road, BevClass::Building, BevClass::Sidewalk][(r / 20 + c / 30) % 3];
+                m.set(r, c, k, (r * 7 + c) % 5 != 0);
+            }
+        }
+        // Every class, overlapping in every way, in one corner.
+        let mut x: u32 = 3;
+        for r in 0..40 {
+            for c in 0..40 {
+                for k in BevClass::ALL {
+                    x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                    m.set(r, c, k, x >> 30 == 0);
+                }
+            }
+        }
+        let mut vis = VisibilityMask {
+            data: vec![0; 224 * 224],
+        };
+        for i in (0..224 * 224).filter(|i| i % 224 > 150) {
+            vis.data[i] = mapit_core::mask::HIDDEN;
+        }
+        let rgba = mask_png(&m, Some(&vis)).unwrap();
+        let indexed = mask_png_indexed(&m, Some(&vis)).unwrap();
+        assert_eq!(decode_png(&indexed), decode_png(&rgba));
+        assert!(
+            indexed.len() * 2 < rgba.len(),
+            "{} vs {}",
+            indexed.len(),
+            rgba.len()
+        );
+        let v_rgba = visibility_png(&vis).unwrap();
+        let v_indexed = visibility_png_indexed(&vis).unwrap();
+        assert_eq!(decode_png(&v_indexed), decode_png(&v_rgba));
+        assert!(v_indexed.len() < 1_000, "{} bytes", v_indexed.len());
+        assert!(visibility_png_indexed(&VisibilityMask { data: vec![0; 3] }).is_err());
+    }
+
+    #[test]
+    fn halving_is_the_area_average() {
+        let mut x: u32 = 7;
+        let data: Vec<u8> = (0..64 * 48 * 3)
+            .map(|_| {
+                x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                (x >> 24) as u8
+            })
+            .collect();
+        let img = Rgb8Image::new(64, 48, data).unwrap();
+        assert_eq!(halve(&img), resize_area(&img, 32, 24).unwrap());
+    }
+
+    #[test]
+    fn linked_thumbnails_are_gallery_sized() {
+        let jpeg = std::fs::read(mapit_fixtures::path("images/lund/01.jpg")).unwrap();
+        let t = thumbnail(&jpeg).unwrap();
+        let img = decode_jpeg(&t).unwrap();
+        assert_eq!((img.width, img.height), (256, 192));
+        assert!(t.len() <= LINKED_THUMB_MAX_BYTES, "{} bytes", t.len());
     }
 }

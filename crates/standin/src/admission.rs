@@ -31,7 +31,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant, SystemTime};
 
 use crate::http::{Request, Response};
-use crate::routes::Service;
+use crate::service::Service;
 
 /// The refusals a stand-in may make (see the module doc).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

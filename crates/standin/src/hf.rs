@@ -24,31 +24,8 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::http::{Request, Response};
-use crate::State;
-
-/// How the stand-in answers Hugging Face's `resolve/` URLs.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum HfMode {
-    /// The file at the resolve URL itself (200/206), no redirect.
-    #[default]
-    Direct,
-    /// 302 to the CDN on another origin, which answers preflights.
-    Redirect,
-    /// 302 to the CDN, which refuses CORS preflights (403, no CORS).
-    Strict,
-}
-
-impl HfMode {
-    /// Parses `direct`, `redirect`, `strict`.
-    pub fn parse(s: &str) -> Option<HfMode> {
-        match s {
-            "direct" => Some(HfMode::Direct),
-            "redirect" => Some(HfMode::Redirect),
-            "strict" => Some(HfMode::Strict),
-            _ => None,
-        }
-    }
-}
+use crate::modes::HfMode;
+use crate::state::State;
 
 /// The commit every resolve answer names (a fixed, made-up revision).
 pub(crate) const REPO_COMMIT: &str = "5e1f2a0c9d8b7a6f5e4d3c2b1a0f9e8d7c6b5a49";

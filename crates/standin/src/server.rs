@@ -6,9 +6,11 @@ use std::io::{BufReader, Write};
 use std::net::TcpStream;
 use std::time::Duration;
 
+use crate::fault::Fault;
 use crate::http::{self, read_request, write_preflight, write_response, Response, CORS};
-use crate::routes::Service;
-use crate::{admission, routes, Fault, State};
+use crate::service::Service;
+use crate::state::State;
+use crate::{admission, routes};
 
 /// Serves one connection until the client closes it or asks to.
 pub(crate) fn serve_connection(stream: TcpStream, state: &State) {

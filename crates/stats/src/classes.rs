@@ -8,14 +8,14 @@
 
 use mapit_core::mask::{MASK_SIZE, NUM_CLASSES};
 use mapit_core::{BevClass, BevMask, VisibilityMask};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 const ROW0: usize = 12;
 const COL0: usize = 62;
 const GRID: usize = 100;
 
 /// Accumulated counts over many masks.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ClassStats {
     /// Masks counted.
     pub masks: u64,

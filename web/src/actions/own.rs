@@ -12,7 +12,7 @@ use leptos::prelude::*;
 use wasm_bindgen::JsValue;
 
 use super::mask::render_mask;
-use super::pick::{clear_photo, fetch_area, free_pose, leave_own, show_photo};
+use super::show::{clear_photo, fetch_area, free_pose, leave_own, show_photo};
 use crate::app::{expose, with, MaskState, OwnInfo, Ui};
 use crate::photo::{self, OwnPhoto, DEFAULT_FOV};
 use crate::{draw, model};

@@ -76,8 +76,11 @@ pub(crate) fn run_prediction(ui: Ui) {
                 );
                 let valid: Vec<u8> = p.valid.iter().map(|&v| v as u8).collect();
                 expose("valid", &js_sys::Uint8Array::from(valid.as_slice()).into());
-                expose("backend", &JsValue::from_str(&model.backend));
-                expose("weightStorage", &JsValue::from_str(&model.weight_storage));
+                expose("backend", &JsValue::from_str(&model.loaded.backend));
+                expose(
+                    "weightStorage",
+                    &JsValue::from_str(&model.loaded.weight_storage),
+                );
                 expose("predictMs", &JsValue::from_f64(ms));
                 // Which photo and camera this prediction is for (a new field
                 // of view makes a new one).
@@ -211,18 +214,18 @@ async fn start_mapper(ui: Ui, weights: Source, source: &str, origin: Option<&str
             return;
         }
     };
-    let origin = origin.unwrap_or(if mapper.from_cache {
+    let origin = origin.unwrap_or(if mapper.loaded.from_cache {
         "from the browser cache"
     } else {
         "downloaded"
     });
     let summary = format!(
         "Mapper weights: ViT {} blocks × {} wide, {:.1} MB, {origin} ({source}).",
-        mapper.depth,
-        mapper.width,
-        mapper.size as f64 / 1e6
+        mapper.loaded.depth,
+        mapper.loaded.width,
+        mapper.loaded.size as f64 / 1e6
     );
-    ui.backend_note.set(Some(mapper.note.clone()));
+    ui.backend_note.set(Some(mapper.loaded.note.clone()));
     with(|h| h.model = Some(Rc::new(mapper)));
     ui.weights.set(WeightsState::Ready(summary));
     run_prediction(ui);

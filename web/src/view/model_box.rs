@@ -6,7 +6,7 @@ use wasm_bindgen::JsCast;
 use super::url_form::UrlForm;
 use crate::actions::{load_file, load_weights};
 use crate::app::{cfg, Ui, WeightsState};
-use crate::{config, model};
+use crate::{config, model, weights};
 
 /// The weights panel: loading progress or outcome, the URL form, a local
 /// file, and the cache.
@@ -35,7 +35,7 @@ pub(crate) fn ModelBox(ui: Ui) -> impl IntoView {
     };
     let clear = move |_| {
         leptos::task::spawn_local(async move {
-            model::clear_cache().await;
+            weights::clear_cache().await;
             ui.backend_note.set(Some("Cached weights deleted.".into()));
         });
     };

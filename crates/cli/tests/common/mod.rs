@@ -29,6 +29,13 @@ pub fn tmp(name: &str) -> PathBuf {
 /// test's npm packages and Chromium are installed (CI installs them; see
 /// tests/site/README.md); elsewhere the check is skipped with a note.
 pub fn browser_check(site: &Path) {
+    browser_check_served(site, None)
+}
+
+/// [`browser_check`] of a site that links its dataset (`mapit site
+/// --link-dataset`): `root`, which holds both, is served, so the links to
+/// the dataset's files are followed too.
+pub fn browser_check_served(site: &Path, root: Option<&Path>) {
     let repo = PathBuf::from(&*std::env::var("CARGO_MANIFEST_DIR").unwrap()).join("../..");
     let script = repo.join("tests/site/check-site.mjs");
     let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
@@ -55,10 +62,12 @@ pub fn browser_check(site: &Path) {
         .parent()
         .unwrap()
         .join("site-screenshots");
-    let o = Command::new("node")
-        .arg(&script)
-        .arg("--site")
-        .arg(site)
+    let mut cmd = Command::new("node");
+    cmd.arg(&script).arg("--site").arg(site);
+    if let Some(r) = root {
+        cmd.arg("--root").arg(r);
+    }
+    let o = cmd
         .arg("--screenshots")
         .arg(&shots)
         .env("CHROMIUM", &chromium)

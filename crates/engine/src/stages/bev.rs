@@ -25,6 +25,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use mapit_bev::{visibility_mask, BevRenderer, Scratch, Style};
+use mapit_config::stage::Stage;
 use mapit_core::mask::{MASK_SIZE, NUM_CLASSES};
 use mapit_core::npy::{self, Dtype};
 use mapit_core::{BevMask, Pose};
@@ -33,11 +34,12 @@ use mapit_mapillary::tiles::{Bbox, Tile, COVERAGE_ZOOM};
 
 use super::images::{load_views, ViewRecord};
 use super::keyframes::Keyframes;
-use super::Stage;
 use crate::config::{OverpassMode, PlaceSpec};
+use crate::ctx::Ctx;
+use crate::error::EngineError;
+use crate::fsio;
 use crate::http::{classify_plain, HttpError, Method, Response, Service, Verdict};
 use crate::state::{parallel_map, PlaceDir};
-use crate::{fsio, Ctx, EngineError};
 
 /// The Overpass QL for a box (see [`mapit_osm::overpass::bbox_query`]).
 pub fn overpass_query(b: &Bbox) -> String {
@@ -100,7 +102,7 @@ fn load_box(
     b: Bbox,
     depth: u32,
 ) -> Result<mapit_osm::OsmData, EngineError> {
-    let cache = dir.path("osm_cache");
+    let cache = dir.osm_cache();
     let path = cache.join(format!("{key}.osm"));
     let marker = cache.join(format!("{key}.split"));
     if !ctx.exists(&marker) {

@@ -11,15 +11,16 @@
 //! `cache/filtered.json` (for the next stages), and the yield table
 //! printed and saved as `filter_report.txt` and `filter_report.json`.
 
-use mapit_dataset::TableFile;
+use mapit_config::stage::Stage;
+use mapit_dataset::{tables, TableFile};
 use mapit_mapillary::graph::ImageEntity;
 use serde_json::json;
 
 use super::metadata::load_entities;
-use super::Stage;
 use crate::config::PlaceSpec;
+use crate::ctx::Ctx;
+use crate::error::EngineError;
 use crate::state::{read_json, to_json, PlaceDir};
-use crate::{tables, Ctx, EngineError};
 
 /// Runs stage 4; returns its summary line.
 pub(crate) fn run(ctx: &Ctx<'_>, dir: &PlaceDir, spec: &PlaceSpec) -> Result<String, EngineError> {

@@ -16,31 +16,30 @@
 //! (`keyframes::with_replacements`), which this stage then downloads.
 //!
 //! The stage works on the z14 tiles it is given (a shard's units, or all).
-//!
-//! `write_dump` assembles `dump.json` (OrienterNet's format, strict JSON:
-//! a missing altitude or compass is `null`, never a bare `NaN`) and
-//! `image_metadata_filtered_processed.parquet` from the records, and removes
-//! images that are no longer keyframes.
+//! The finalize step puts `dump.json` together from the records
+//! ([`super::dump`]).
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use mapit_dataset::{dump, layout, TableFile};
+use mapit_config::stage::Stage;
+use mapit_dataset::dump::{finite, ViewEntry};
+use mapit_dataset::layout;
 use mapit_mapillary::camera::{undistort_and_scale, CameraModel, PinholeCamera, Pose};
 use mapit_mapillary::graph::{image_request, parse_image, ImageEntity, ImageField};
 use mapit_mapillary::pair::PairPose;
 use mapit_mapillary::tiles::Tile;
 use mapit_photo::Rgb8Image;
 use serde::{Deserialize, Serialize};
-use serde_json::{json, Value};
 
 use super::filter::load_filtered;
 use super::keyframes;
 use super::places::Boundary;
-use super::Stage;
 use crate::config::PlaceSpec;
+use crate::ctx::Ctx;
+use crate::error::EngineError;
+use crate::fsio;
 use crate::http::{classify_mapillary, classify_plain, HttpError, Response, Service, Verdict};
 use crate::state::{parallel_map, to_json, PlaceDir};
-use crate::{fsio, tables, Ctx, EngineError};
 
 /// What stage 6 stores per processed image.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -55,7 +54,7 @@ pub(crate) struct ViewRecord {
     /// stage), else the yaw of the rotation.
     pub(crate) heading: f64,
     /// The `dump.json` view, without `index`.
-    pub(crate) view: Value,
+    pub(crate) view: ViewEntry,
     /// The `dump.json` camera.
     pub(crate) camera: PinholeCamera,
 }
@@ -148,17 +147,10 @@ fn download(ctx: &Ctx<'_>, e: &ImageEntity) -> Result<Vec<u8>, ImageError> {
     }
 }
 
-fn chunk_id(e: &ImageEntity) -> Value {
+fn chunk_id(e: &ImageEntity) -> Option<u64> {
     e.sfm_cluster
         .as_ref()
         .and_then(|c| c.id.parse::<u64>().ok())
-        .map_or(Value::Null, |v| json!(v))
-}
-
-/// A finite number, or `null` (strict JSON).
-fn num(v: Option<f64>) -> Value {
-    v.filter(|x| x.is_finite())
-        .map_or(Value::Null, |x| json!(x))
 }
 
 fn process(
@@ -186,17 +178,21 @@ fn process(
     let pair = PairPose::from_entity(e).map_err(|err| fail(err.to_string()))?;
     let (lon, lat) = (pair.lon, pair.lat);
     let gps = e.geometry.as_ref().and_then(|g| g.lon_lat());
-    let view = json!({
-        "camera_id": name,
-        "latlong": [lat, lon],
-        "t_c2w": pose.t_c2w.iter().map(|v| num(Some(*v))).collect::<Vec<_>>(),
-        "R_c2w": pose.r_c2w,
-        "roll_pitch_yaw": pose.roll_pitch_yaw,
-        "capture_time": e.captured_at,
-        "gps_position": [num(gps.map(|g| g.1)), num(gps.map(|g| g.0)), num(e.altitude)],
-        "compass_angle": num(e.compass_angle),
-        "chunk_id": chunk_id(e),
-    });
+    let view = ViewEntry {
+        camera_id: name,
+        latlong: [lat, lon],
+        t_c2w: pose.t_c2w.map(|v| finite(Some(v))),
+        r_c2w: pose.r_c2w,
+        roll_pitch_yaw: pose.roll_pitch_yaw,
+        capture_time: e.captured_at,
+        gps_position: [
+            finite(gps.map(|g| g.1)),
+            finite(gps.map(|g| g.0)),
+            finite(e.altitude),
+        ],
+        compass_angle: finite(e.compass_angle),
+        chunk_id: chunk_id(e),
+    };
     let record = ViewRecord {
         id: e.id.clone(),
         sequence: e.sequence.clone().unwrap_or_default(),
@@ -230,7 +226,7 @@ pub(crate) fn run(
             .is_some_and(|t| tiles.contains(&t))
     };
     fsio::create_dir(&dir.images())?;
-    fsio::create_dir(&dir.cache("views"))?;
+    fsio::create_dir(&dir.view_records())?;
     let mut total = [0usize; 5];
     let mut rounds = 0;
     loop {
@@ -343,59 +339,4 @@ pub(crate) fn load_views(
         }
     }
     Ok(out)
-}
-
-/// Writes `dump.json` and `image_metadata_filtered_processed.parquet` for
-/// the keyframes `kf` (the dataset's), and removes images and records that
-/// are not (or no longer) keyframes.
-pub(crate) fn write_dump(
-    ctx: &Ctx<'_>,
-    dir: &PlaceDir,
-    spec: &PlaceSpec,
-    kf: &keyframes::Keyframes,
-) -> Result<(), EngineError> {
-    let wanted: BTreeSet<&str> = kf.ids();
-    for name in ctx.list_files(&dir.images())? {
-        let id = layout::id_of_image_file(&name).unwrap_or(&name);
-        if !wanted.contains(id) {
-            ctx.remove(&dir.images().join(&name))?;
-        }
-    }
-    for name in ctx.list_files(&dir.cache("views"))? {
-        let id = name.strip_suffix(".json").unwrap_or(&name);
-        if !wanted.contains(id) {
-            ctx.remove(&dir.cache("views").join(&name))?;
-        }
-    }
-    let views = load_views(ctx, dir, kf)?;
-    let mut dump = serde_json::Map::new();
-    let mut processed = BTreeSet::new();
-    for (seq, records) in &views {
-        let mut vs = serde_json::Map::new();
-        let mut cams = serde_json::Map::new();
-        for (index, r) in records.iter().enumerate() {
-            let mut v = r.view.clone();
-            v[dump::INDEX] = json!(index);
-            let name = r.camera.id.clone();
-            vs.insert(name.clone(), v);
-            cams.insert(name, serde_json::to_value(&r.camera).unwrap_or(Value::Null));
-            processed.insert(r.id.clone());
-        }
-        dump.insert(seq.clone(), json!({dump::VIEWS: vs, dump::CAMERAS: cams}));
-    }
-    ctx.write(&dir.dump(), &to_json(&Value::Object(dump)))?;
-    let filtered = load_filtered(dir, spec)?;
-    let rows: Vec<ImageEntity> = filtered
-        .into_iter()
-        .filter(|e| processed.contains(&e.id))
-        .collect();
-    let table = tables::image_metadata(&rows, true).map_err(|e| EngineError::Data {
-        path: dir.table(TableFile::ImageMetadataFilteredProcessed),
-        message: e.to_string(),
-    })?;
-    ctx.write(
-        &dir.table(TableFile::ImageMetadataFilteredProcessed),
-        &table.to_parquet(),
-    )?;
-    Ok(())
 }

@@ -32,15 +32,16 @@ use mapit_mapillary::keyframes::{
 };
 use serde::{Deserialize, Serialize};
 
+use mapit_config::stage::Stage;
 use mapit_mapillary::pair::PairPose;
 use mapit_mapillary::tiles::{Tile, COVERAGE_ZOOM};
 
 use super::filter::load_filtered;
 use super::places::Boundary;
-use super::Stage;
 use crate::config::PlaceSpec;
+use crate::ctx::Ctx;
+use crate::error::EngineError;
 use crate::state::{read_json, to_json, PlaceDir};
-use crate::{Ctx, EngineError};
 
 /// `keyframes.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

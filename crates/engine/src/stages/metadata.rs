@@ -29,8 +29,9 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use mapit_config::stage::Stage;
 use mapit_core::time::year_start_ms;
-use mapit_dataset::TableFile;
+use mapit_dataset::{tables, TableFile};
 use mapit_mapillary::filters::FilterFn;
 use mapit_mapillary::graph::{
     classify_error, image_request, image_search_request, parse_image, parse_image_list, ErrorKind,
@@ -40,11 +41,12 @@ use mapit_mapillary::tiles::Bbox;
 
 use super::places::Boundary;
 use super::points::KeptPoint;
-use super::Stage;
 use crate::config::PlaceSpec;
+use crate::ctx::Ctx;
+use crate::error::EngineError;
+use crate::fsio;
 use crate::http::{classify_mapillary, HttpError, Response, Service, Verdict};
 use crate::state::{parallel_map, read_json, read_json_optional, to_json, PlaceDir};
-use crate::{fsio, tables, Ctx, EngineError};
 
 /// Web Mercator's latitude limit; searches never need more.
 const MAX_LAT: f64 = 85.051129;

@@ -12,6 +12,7 @@
 //! the split, `failed.jsonl`).
 
 pub mod bev;
+pub mod dump;
 pub mod filter;
 pub mod images;
 pub mod keyframes;
@@ -27,8 +28,11 @@ use mapit_mapillary::graph::ImageEntity;
 use mapit_mapillary::tiles::Tile;
 
 use crate::config::PlaceSpec;
+use crate::ctx::Ctx;
+use crate::error::EngineError;
+use crate::fsio;
+use crate::report::PlaceReport;
 use crate::state::PlaceDir;
-use crate::{fsio, Ctx, EngineError, PlaceReport};
 use places::Boundary;
 
 /// The stages' names and order live in their own module (config, state and
@@ -221,7 +225,7 @@ impl<'a> PlaceRun<'a> {
         if has(Stage::Keyframes) || has(Stage::Images) || has(Stage::Bev) || has(Stage::Split) {
             let kf = keyframes::write_final(ctx, dir, spec)?;
             if has(Stage::Images) {
-                images::write_dump(ctx, dir, spec, &kf)?;
+                dump::write_dump(ctx, dir, spec, &kf)?;
             }
             if has(Stage::Split) {
                 let boundary = places::load(dir, spec)?;

@@ -20,9 +20,10 @@ use mapit_osm::nominatim::{parse_places, Place};
 use serde_json::{json, Value};
 
 use crate::config::{Bound, PlaceSpec};
+use crate::ctx::Ctx;
+use crate::error::EngineError;
 use crate::http::{classify_plain, Service, Verdict};
 use crate::state::{read_json_optional, to_json, PlaceDir};
-use crate::{Ctx, EngineError};
 
 /// A resolved boundary.
 #[derive(Debug, Clone)]

@@ -16,7 +16,8 @@
 
 use std::sync::atomic::Ordering;
 
-use mapit_dataset::TableFile;
+use mapit_config::stage::Stage;
+use mapit_dataset::{tables, TableFile};
 use mapit_mapillary::filters::{Cell, Column, Columns, FilterFn, Pipeline};
 use mapit_mapillary::mvt::{dedup_image_points, ImagePoint, ImagePoints};
 use mapit_mapillary::request::{coverage_tile, TileAuth, Token};
@@ -24,11 +25,12 @@ use mapit_mapillary::tiles::{self, Tile, COVERAGE_ZOOM};
 use serde::{Deserialize, Serialize};
 
 use super::places::Boundary;
-use super::Stage;
 use crate::config::PlaceSpec;
+use crate::ctx::Ctx;
+use crate::error::EngineError;
+use crate::fsio;
 use crate::http::{classify_mapillary, HttpError, Response, Service, Verdict};
 use crate::state::{parallel_map, to_json, PlaceDir};
-use crate::{fsio, tables, Ctx, EngineError};
 
 /// A point that survived stage 2, as the metadata stage needs it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -27,15 +27,17 @@
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::Path;
 
+use mapit_config::stage::Stage;
 use mapit_dataset::layout::{self, Place};
 use mapit_dataset::split::{Splits, STAGES};
 
 use super::images::load_views;
 use super::places::Boundary;
-use super::Stage;
 use crate::config::PlaceSpec;
+use crate::ctx::Ctx;
+use crate::error::EngineError;
+use crate::fsio;
 use crate::state::PlaceDir;
-use crate::{fsio, Ctx, EngineError};
 
 /// The split names, in MIA's order.
 pub const SPLITS: [&str; 3] = STAGES;

@@ -4,8 +4,8 @@
 
 use std::collections::BTreeMap;
 
-use mapit_mapper::config::Need;
-use mapit_mapper::{MapperConfig, ModelCamera, Tensor, Weights};
+use mapit_mapper::spec::{Affine, BatchNormPart};
+use mapit_mapper::{MapperConfig, ModelCamera, ModelSpec, Role, Tensor, Weights};
 
 /// A xorshift generator: deterministic, dependency-free.
 pub struct Rng(pub u64);
@@ -30,30 +30,32 @@ impl Rng {
 pub fn random_weights(config: &MapperConfig) -> Weights {
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
     let mut tensors = BTreeMap::new();
-    for (name, shape, need) in config.expected_tensors() {
-        if need == Need::Optional {
+    for t in ModelSpec::new(config).tensors() {
+        if !t.role.is_read() {
             continue;
         }
-        let n: usize = shape.iter().product();
-        let fan_in = if shape.len() >= 2 { n / shape[0] } else { 1 };
+        let n: usize = t.shape.iter().product();
+        let fan_in = if t.shape.len() >= 2 {
+            n / t.shape[0]
+        } else {
+            1
+        };
+        let centre = match t.role {
+            Role::LayerNorm(Affine::Scale) | Role::BatchNorm(BatchNormPart::Scale) => 1.0,
+            Role::LayerScale => 1.0,
+            _ => 0.0,
+        };
         let data: Vec<f32> = (0..n)
-            .map(|_| {
-                if name.ends_with("running_var") {
-                    0.5 + rng.next()
-                } else if shape.len() >= 2 && !name.contains("token") && !name.contains("pos_embed")
-                {
-                    rng.normal() / (fan_in as f32).sqrt()
-                } else {
-                    0.2 * rng.normal()
-                        + if name.ends_with("weight") || name.ends_with("gamma") {
-                            1.0
-                        } else {
-                            0.0
-                        }
-                }
+            .map(|_| match t.role {
+                Role::BatchNorm(BatchNormPart::Var) => 0.5 + rng.next(),
+                r if r.is_matrix() => rng.normal() / (fan_in as f32).sqrt(),
+                _ => 0.2 * rng.normal() + centre,
             })
             .collect();
-        tensors.insert(name, Tensor::new(shape, data).expect("sized"));
+        tensors.insert(
+            t.name.clone(),
+            Tensor::new(t.shape.clone(), data).expect("sized"),
+        );
     }
     Weights::from_tensors(tensors).expect("weights built from the expected list")
 }

@@ -1,5 +1,6 @@
-//! The device the backend runs on: limit checks, buffer creation, dispatch
-//! and readback, shared by the model and the single-kernel API.
+//! The device the backend runs on: limit checks, buffer creation and
+//! readback, shared by the model and the single-kernel API (recording is
+//! [`super::recorder`]'s).
 //!
 //! Readback never blocks on wasm: the mapping callback completes a small
 //! future, and only native builds drive the device with a blocking poll
@@ -13,6 +14,7 @@ use std::task::{Context, Poll, Waker};
 use ::wgpu::util::DeviceExt;
 
 use super::error::{from_wgpu, GpuError};
+use crate::spec::Role;
 
 /// Invocations per workgroup of every kernel (WebGPU's default maximum).
 pub(crate) const WORKGROUP: u32 = 256;
@@ -252,10 +254,16 @@ impl Gpu {
                 .contains(::wgpu::Features::SHADER_F16)
     }
 
-    /// A weight matrix (the product's B operand) in the precision
-    /// [`GpuOptions::weights`] asks for, where the device allows it.
-    pub(crate) fn upload_matrix(&self, what: &str, data: &[f32]) -> Result<Matrix, GpuError> {
-        let halves: Option<Vec<u16>> = if !self.f16_weights() {
+    /// A weight tensor of `role`: a matrix ([`Role::is_matrix`], the
+    /// product's B operand) in the precision [`GpuOptions::weights`] asks
+    /// for where the device allows it, anything else in f32.
+    pub(crate) fn upload_weight(
+        &self,
+        what: &str,
+        role: Role,
+        data: &[f32],
+    ) -> Result<Matrix, GpuError> {
+        let halves: Option<Vec<u16>> = if !role.is_matrix() || !self.f16_weights() {
             None
         } else if self.options.weights == WeightPrecision::F16 {
             Some(data.iter().map(|&v| crate::dtype::f32_to_f16(v)).collect())
@@ -321,33 +329,6 @@ impl Gpu {
             need(what, "max_compute_workgroups_per_dimension", v as u64, max)?;
         }
         Ok([g[0].max(1) as u32, g[1].max(1) as u32, g[2].max(1) as u32])
-    }
-
-    /// Records one dispatch; `buffers[i]` is bound at `@binding(i)`.
-    pub(crate) fn dispatch(
-        &self,
-        encoder: &mut ::wgpu::CommandEncoder,
-        pipeline: &::wgpu::ComputePipeline,
-        buffers: &[&::wgpu::Buffer],
-        groups: [u32; 3],
-    ) {
-        let entries: Vec<::wgpu::BindGroupEntry<'_>> = buffers
-            .iter()
-            .enumerate()
-            .map(|(i, b)| ::wgpu::BindGroupEntry {
-                binding: i as u32,
-                resource: b.as_entire_binding(),
-            })
-            .collect();
-        let bind = self.device.create_bind_group(&::wgpu::BindGroupDescriptor {
-            label: None,
-            layout: &pipeline.get_bind_group_layout(0),
-            entries: &entries,
-        });
-        let mut pass = encoder.begin_compute_pass(&::wgpu::ComputePassDescriptor::default());
-        pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, &bind, &[]);
-        pass.dispatch_workgroups(groups[0], groups[1], groups[2]);
     }
 
     /// A new command encoder.

@@ -13,9 +13,13 @@
 //! - [`Kernels`] runs single operators on host data, for tests and
 //!   debugging.
 //!
-//! Inside, `context` checks device limits and owns buffer creation,
-//! dispatch and readback; `pipelines` compiles the kernels in `kernels/`;
-//! `ops` records each operator; `model` wires them into the network.
+//! Inside, `context` checks device limits and owns buffer creation and
+//! readback; `pipelines` compiles the kernels in `kernels/`; `operand`
+//! describes a product's operands and epilogue, `recorder` records each
+//! operator into a command encoder and `conv` holds a convolution's
+//! device weights; `upload` puts the weights on the device by walking
+//! the [`ModelSpec`](crate::ModelSpec), `forward` and `decode` record a
+//! pass, and `model` is the [`GpuBackend`] around them.
 //!
 //! # Design
 //!
@@ -46,16 +50,22 @@
 //! ```
 
 mod context;
+mod conv;
+mod decode;
 mod error;
+mod forward;
 mod model;
-mod ops;
+mod operand;
 mod pipelines;
+mod recorder;
 mod single;
+mod upload;
 
 pub use context::{request_device, GpuOptions, WeightPrecision};
 pub use error::GpuError;
-pub use model::{GpuBackend, WeightStorage};
+pub use model::GpuBackend;
 pub use single::Kernels;
+pub use upload::WeightStorage;
 
 /// The wgpu version this backend is built against, for creating devices.
 pub use ::wgpu as api;

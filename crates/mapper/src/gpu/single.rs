@@ -5,10 +5,13 @@
 //! [`GpuOptions::weights`] says, as in the model.
 
 use super::context::{Gpu, GpuOptions};
+use super::conv::GpuConv;
 use super::error::GpuError;
-use super::ops::{self, ALoad, Epilogue, GpuConv, View};
+use super::operand::{ALoad, Epilogue, View};
 use super::pipelines::Pipelines;
+use super::recorder::{attention_rows, GemmDims, Recorder};
 use crate::decoder::ConvSpec;
+use crate::spec::Role;
 
 /// The backend's kernels, run one by one on host slices.
 #[derive(Debug)]
@@ -41,17 +44,13 @@ impl Kernels {
     /// Records with `f`, submits, and reads `out` (`len` values) back.
     async fn run(
         &self,
-        f: impl FnOnce(
-            &Gpu,
-            &Pipelines,
-            &mut ::wgpu::CommandEncoder,
-        ) -> Result<(::wgpu::Buffer, usize), GpuError>,
+        f: impl FnOnce(&Gpu, &mut Recorder<'_>) -> Result<(::wgpu::Buffer, usize), GpuError>,
     ) -> Result<Vec<f32>, GpuError> {
         let scope = self.gpu.scope();
-        let mut enc = self.gpu.encoder();
-        let recorded = f(&self.gpu, &self.pipes, &mut enc);
+        let mut rec = Recorder::new(&self.gpu, &self.pipes);
+        let recorded = f(&self.gpu, &mut rec);
         if recorded.is_ok() {
-            self.gpu.queue.submit([enc.finish()]);
+            rec.finish();
         }
         scope.end().await?;
         let (out, len) = recorded?;
@@ -73,21 +72,12 @@ impl Kernels {
         if let Some(b) = bias {
             check("bias", b.len(), n)?;
         }
-        self.run(|g, p, enc| {
-            let (ab, wb) = (g.upload("a", a)?, g.upload_matrix("w", w)?);
+        self.run(|g, rec| {
+            let (ab, wb) = (g.upload("a", a)?, g.upload_weight("w", Role::Matrix, w)?);
             let bb = bias.map(|b| g.upload("bias", b)).transpose()?;
             let c = g.storage("c", m * n)?;
-            ops::linear(
-                g,
-                p,
-                enc,
-                View::rows(&ab, k),
-                m,
-                &wb,
-                (k, n),
-                View::rows(&c, n),
-                Epilogue::plain().bias(bb.as_ref()),
-            )?;
+            let epi = Epilogue::plain().bias(bb.as_ref());
+            rec.linear(View::rows(&ab, k), m, &wb, (k, n), View::rows(&c, n), epi)?;
             Ok((c, m * n))
         })
         .await
@@ -95,9 +85,9 @@ impl Kernels {
 
     /// Exact-erf GELU of every value.
     pub async fn gelu(&self, x: &[f32]) -> Result<Vec<f32>, GpuError> {
-        self.run(|g, p, enc| {
+        self.run(|g, rec| {
             let b = g.upload("x", x)?;
-            ops::gelu(g, p, enc, &b, x.len())?;
+            rec.gelu(&b, x.len())?;
             Ok((b, x.len()))
         })
         .await
@@ -111,9 +101,9 @@ impl Kernels {
                 x.len()
             )));
         }
-        self.run(|g, p, enc| {
+        self.run(|g, rec| {
             let b = g.upload("x", x)?;
-            ops::softmax_rows(g, p, enc, &b, 0, x.len() / len, len)?;
+            rec.softmax_rows(&b, 0, x.len() / len, len)?;
             Ok((b, x.len()))
         })
         .await
@@ -135,23 +125,14 @@ impl Kernels {
                 x.len()
             )));
         }
-        self.run(|g, p, enc| {
+        self.run(|g, rec| {
             let (xb, gb, bb) = (
                 g.upload("x", x)?,
                 g.upload("gamma", gamma)?,
                 g.upload("beta", beta)?,
             );
             let y = g.storage("y", x.len())?;
-            ops::layer_norm(
-                g,
-                p,
-                enc,
-                (&xb, 0),
-                (x.len() / d, d),
-                (&gb, &bb),
-                eps,
-                (&y, 0),
-            )?;
+            rec.layer_norm((&xb, 0), (x.len() / d, d), (&gb, &bb), eps, (&y, 0))?;
             Ok((y, x.len()))
         })
         .await
@@ -176,12 +157,12 @@ impl Kernels {
             )));
         }
         let e = qkv.len() / (3 * n);
-        self.run(|g, p, enc| {
+        self.run(|g, rec| {
             let qb = g.upload("qkv", qkv)?;
-            let chunk = ops::attention_rows(g, n, heads)?;
+            let chunk = attention_rows(g, n, heads)?;
             let scores = g.storage("scores", heads * chunk * n)?;
             let out = g.storage("out", n * e)?;
-            ops::attention(g, p, enc, &qb, (n, heads, e), &scores, chunk, &out)?;
+            rec.attention(&qb, (n, heads, e), &scores, chunk, &out)?;
             Ok((out, n * e))
         })
         .await
@@ -200,7 +181,7 @@ impl Kernels {
         check("x", x.len(), h * w * spec.cin)?;
         let mut size = (0, 0);
         let out = self
-            .run(|g, p, enc| {
+            .run(|g, rec| {
                 let conv = GpuConv::upload(g, spec, "conv")?;
                 let (oh, ow) = conv.out_size(h, w)?;
                 size = (oh, ow);
@@ -211,7 +192,7 @@ impl Kernels {
                 } else {
                     Epilogue::plain()
                 };
-                conv.record(g, p, enc, &xb, (h, w), &y, epi)?;
+                rec.conv(&conv, &xb, (h, w), &y, epi)?;
                 Ok((y, oh * ow * spec.cout))
             })
             .await?;
@@ -227,10 +208,10 @@ impl Kernels {
                 x.len()
             )));
         }
-        self.run(|g, p, enc| {
+        self.run(|g, rec| {
             let xb = g.upload("x", x)?;
             let stats = g.storage("stats", 2 * c)?;
-            ops::instance_norm(g, p, enc, &xb, (x.len() / c, c), &stats, false, None)?;
+            rec.instance_norm(&xb, (x.len() / c, c), &stats, false, None)?;
             Ok((xb, x.len()))
         })
         .await
@@ -246,10 +227,10 @@ impl Kernels {
         scales: (f32, f32),
     ) -> Result<Vec<f32>, GpuError> {
         check("x", x.len(), h * w * c)?;
-        self.run(|g, p, enc| {
+        self.run(|g, rec| {
             let xb = g.upload("x", x)?;
             let y = g.storage("y", oh * ow * c)?;
-            ops::resize(g, p, enc, &xb, (h, w, c), (oh, ow), scales, None, &y)?;
+            rec.resize(&xb, (h, w, c), (oh, ow), scales, None, &y)?;
             Ok((y, oh * ow * c))
         })
         .await
@@ -274,18 +255,21 @@ impl Kernels {
             return Err(GpuError::Shape("zero patch size".into()));
         }
         let (hp, wp) = (h / patch, w / patch);
-        self.run(|g, p, enc| {
+        self.run(|g, rec| {
             let (ib, wb, bb) = (
                 g.upload("image", image)?,
-                g.upload_matrix("w", weight)?,
+                g.upload_weight("w", Role::Matrix, weight)?,
                 g.upload("b", bias)?,
             );
             let y = g.storage("y", hp * wp * n)?;
-            ops::gemm(
-                g,
-                p,
-                enc,
-                (hp * wp, n, k, 1),
+            let dims = GemmDims {
+                m: hp * wp,
+                n,
+                k,
+                batch: 1,
+            };
+            rec.gemm(
+                dims,
                 ALoad::Patch {
                     buf: &ib,
                     h,

@@ -10,6 +10,8 @@
 //! `f32` resolution and ~15× faster than a series, which matters because the
 //! ViT-B MLPs evaluate GELU 48 million times per image.
 
+use super::exp::{exp_nonpositive, exp_nonpositive_lanes};
+
 /// Chebyshev coefficients of erf(z)/z in s = z²/2 − 1, for |z| < 2.
 const ERF_SMALL: [f64; 15] = [
     0.741_555_282_042_401_6,
@@ -304,83 +306,6 @@ pub fn sigmoid(x: f32) -> f32 {
     (1.0 / (1.0 + (-f64::from(x)).exp())) as f32
 }
 
-/// `exp` for arguments ≤ 0 (softmax after subtracting the maximum), within
-/// 2 ulp of the exact value: `x = n·ln2 + r` with |r| ≤ ln2/2 (ln2 split
-/// Cody–Waite style), a degree-7 Taylor polynomial for e^r (truncation
-/// 6e-9, below `f32` resolution) and 2^n assembled in the exponent bits.
-/// Branch-free so the softmax loop vectorises; rounding uses the 1.5·2^23
-/// trick because x86-64's baseline has no vector round instruction.
-///
-/// Results below e^-75 (3e-33) are returned as 0: after normalisation they
-/// would otherwise become subnormal, and one subnormal operand makes a
-/// vector FMA ~100× slower (it cost ~40% of the ViT-B run time). Their
-/// contribution to any attention output is below 1e-30.
-#[inline(always)]
-pub(crate) fn exp_nonpositive(x: f32) -> f32 {
-    const LN2_HI: f32 = 0.693_359_4;
-    const LN2_LO: f32 = -2.121_944_4e-4;
-    const ROUND: f32 = 12_582_912.0; // 1.5 · 2^23
-                                     // `if` rather than `f32::max` (the same result, NaN included): LLVM
-                                     // vectorises a compare-and-select but not `max`'s NaN rule.
-    let xc = if x > -75.0 { x } else { -75.0 };
-    let shifted = xc * std::f32::consts::LOG2_E + ROUND;
-    let n = shifted - ROUND;
-    let r = (xc - n * LN2_HI) - n * LN2_LO;
-    let p = 1.0
-        + r * (1.0
-            + r * (0.5
-                + r * (1.0 / 6.0
-                    + r * (1.0 / 24.0
-                        + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
-    // n as an integer, read from the mantissa: avoids a saturating cast
-    // that would keep the loop scalar.
-    let ni = shifted.to_bits() as i32 - ROUND.to_bits() as i32;
-    let scale = f32::from_bits(((ni + 127) as u32) << 23);
-    // A bit mask rather than `if`, which LLVM would turn into a branch.
-    let keep = u32::from(x >= -75.0).wrapping_neg();
-    f32::from_bits((p * scale).to_bits() & keep)
-}
-
-/// [`exp_nonpositive`] of `L` values in place, computed stage by stage
-/// across the lanes (the same operations per lane): the polynomial is a
-/// chain of dependent steps, and running the lanes' chains side by side
-/// keeps the vector units busy where one vector at a time would wait on
-/// each step's latency.
-#[inline(always)]
-pub(crate) fn exp_nonpositive_lanes<const L: usize>(x: &mut [f32; L]) {
-    const LN2_HI: f32 = 0.693_359_4;
-    const LN2_LO: f32 = -2.121_944_4e-4;
-    const ROUND: f32 = 12_582_912.0; // 1.5 · 2^23
-    const POLY: [f32; 7] = [
-        1.0 / 720.0,
-        1.0 / 120.0,
-        1.0 / 24.0,
-        1.0 / 6.0,
-        0.5,
-        1.0,
-        1.0,
-    ];
-    let xc = x.map(|x| if x > -75.0 { x } else { -75.0 });
-    let shifted = xc.map(|x| x * std::f32::consts::LOG2_E + ROUND);
-    let mut r = [0.0f32; L];
-    for i in 0..L {
-        let n = shifted[i] - ROUND;
-        r[i] = (xc[i] - n * LN2_HI) - n * LN2_LO;
-    }
-    let mut p = [1.0f32 / 5040.0; L];
-    for &c in &POLY {
-        for i in 0..L {
-            p[i] = c + r[i] * p[i];
-        }
-    }
-    for i in 0..L {
-        let ni = shifted[i].to_bits() as i32 - ROUND.to_bits() as i32;
-        let scale = f32::from_bits(((ni + 127) as u32) << 23);
-        let keep = u32::from(x[i] >= -75.0).wrapping_neg();
-        x[i] = f32::from_bits((p[i] * scale).to_bits() & keep);
-    }
-}
-
 /// Numerically stable softmax of a slice, in place.
 pub fn softmax_inplace(xs: &mut [f32]) {
     let inv = softmax_unnormalized(xs);
@@ -435,8 +360,9 @@ fn exp_shifted(xs: &mut [f32]) -> f32 {
     for c in &mut chunks {
         // A fixed-size view lets LLVM vectorise the lanes.
         let c: &mut [f32; L] = c.try_into().expect("chunks of L");
+        c.iter_mut().for_each(|v| *v -= max);
+        exp_nonpositive_lanes(c);
         for j in 0..L {
-            c[j] = exp_nonpositive(c[j] - max);
             lanes[j] += c[j];
         }
     }

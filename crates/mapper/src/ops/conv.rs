@@ -1,10 +1,15 @@
-//! 2-D convolution on channels-last maps, as im2col + [`gemm`].
+//! 2-D convolution on channels-last maps, as an implicit GEMM: row
+//! `(oy, ox)` of the product's left operand is the receptive field of that
+//! output pixel, gathered straight into the packed panels of the matrix
+//! product ([`gemm_rows`]), so the im2col matrix (63 MB for the decoder's
+//! first 7 × 7 convolution) is never written out.
 //!
-//! Channels-last keeps each im2col row a run of whole pixels and lets the
-//! weights (`Cout × Cin × kh × kw` in PyTorch) be packed once at load time in
-//! the matching `(ky, kx, c)` order. BatchNorm is folded in by the caller.
+//! Channels-last keeps each receptive field a run of whole pixels and lets
+//! the weights (`Cout × Cin × kh × kw` in PyTorch) be packed once at load
+//! time in the matching `(ky, kx, c)` order. BatchNorm is folded in by the
+//! caller.
 
-use super::matmul::{gemm, Bias, MatRef, PackedB};
+use super::matmul::{gemm, gemm_rows, Bias, Epilogue, MatRef, PackedB, RowSource};
 
 /// A convolution with square kernel, symmetric zero padding and a bias.
 #[derive(Debug, Clone)]
@@ -74,35 +79,74 @@ impl Conv2d {
             );
             return (out, oh, ow);
         }
-        let mut col = vec![0.0f32; oh * ow * kk];
-        for oy in 0..oh {
-            for ox in 0..ow {
-                let row = &mut col[(oy * ow + ox) * kk..(oy * ow + ox + 1) * kk];
-                for ky in 0..k {
-                    let iy = (oy * s + ky) as isize - p as isize;
-                    for kx in 0..k {
-                        let ix = (ox * s + kx) as isize - p as isize;
-                        let dst = &mut row[(ky * k + kx) * cin..(ky * k + kx + 1) * cin];
-                        if iy >= 0 && ix >= 0 && (iy as usize) < h && (ix as usize) < w {
-                            let at = (iy as usize * w + ix as usize) * cin;
-                            dst.copy_from_slice(&x[at..at + cin]);
-                        }
-                    }
-                }
-            }
-        }
-        gemm(
-            MatRef {
-                data: &col,
-                m: oh * ow,
-                stride: kk,
-            },
+        let fields = Fields {
+            x,
+            h,
+            w,
+            cin,
+            k,
+            stride: s,
+            pad: p,
+            ow,
+            rows: oh * ow,
+        };
+        debug_assert_eq!(self.weight.k(), kk);
+        gemm_rows(
+            fields,
             &self.weight,
             Bias::Col(&self.bias),
+            Epilogue::None,
             &mut out,
             self.cout,
         );
         (out, oh, ow)
+    }
+}
+
+/// The receptive fields of a convolution's output pixels, as the rows of
+/// the product's left operand: row `oy·ow + ox`, column `(ky·k + kx)·cin
+/// + c` is input pixel `(oy·stride + ky − pad, ox·stride + kx − pad)`,
+/// channel `c`, or 0 in the padding.
+#[derive(Clone, Copy)]
+struct Fields<'a> {
+    x: &'a [f32],
+    h: usize,
+    w: usize,
+    cin: usize,
+    k: usize,
+    stride: usize,
+    pad: usize,
+    ow: usize,
+    rows: usize,
+}
+
+impl RowSource for Fields<'_> {
+    fn rows(&self) -> usize {
+        self.rows
+    }
+
+    fn segment<'a>(&'a self, i: usize, k0: usize, tmp: &'a mut [f32]) -> &'a [f32] {
+        let (oy, ox) = (i / self.ow, i % self.ow);
+        let cin = self.cin;
+        let end = k0 + tmp.len();
+        let mut col = k0;
+        while col < end {
+            let (tap, c0) = (col / cin, col % cin);
+            let run = (cin - c0).min(end - col);
+            let (ky, kx) = (tap / self.k, tap % self.k);
+            let iy = (oy * self.stride + ky).checked_sub(self.pad);
+            let ix = (ox * self.stride + kx).checked_sub(self.pad);
+            let dst = &mut tmp[col - k0..col - k0 + run];
+            match (iy, ix) {
+                (Some(iy), Some(ix)) if iy < self.h && ix < self.w => {
+                    let at = (iy * self.w + ix) * cin + c0;
+                    dst.copy_from_slice(&self.x[at..at + run]);
+                }
+                _ => dst.fill(0.0),
+            }
+            col += run;
+        }
+        tmp
     }
 }
 

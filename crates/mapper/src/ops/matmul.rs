@@ -1,32 +1,28 @@
 //! Blocked single-precision matrix product `C = A·B (+ bias)`.
 //!
 //! `B` is always a weight-like operand packed once into column panels of
-//! [`NR`] (`[panel][k][NR]`, zero padded), so the inner kernel streams both
-//! operands contiguously; `A` is repacked per thread chunk into row panels of
-//! `MR` (`[panel][k][MR]`), in a per-thread scratch buffer. The K dimension is
-//! blocked by about `KC` so a B micro-panel (`KC × NR`, 32 KiB) stays in L1
-//! while it is reused by all row panels of a thread's M chunk, and the
-//! columns are walked in groups so the C block being accumulated stays in L2.
-//!
-//! The micro-kernel computes a 12 × 32 tile. With AVX-512 that is 24
-//! accumulator registers, and each step of k needs 2 loads of B and 12
-//! broadcasts of A for 24 FMAs, so the two FMA ports, not the load ports, set
-//! the pace (a 16 × 16 tile needs 17 loads per 16 FMAs and was load-bound).
-//! AVX2 and portable builds compute the same tile as 6 × 16 and 4 × 8
-//! sub-tiles that fit their 16 registers. The tile's bias, accumulation and
-//! optional GELU ([`Epilogue`]) are applied while it is still in cache, in
-//! the same instruction set as the kernel.
+//! [`NR`] (`[panel][k][NR]`, zero padded, cache-line aligned), so the inner
+//! kernel streams both operands contiguously; `A` is packed per thread chunk
+//! into row panels of [`MR`] (`[panel][k][MR]`, see `ops/pack.rs`), in a
+//! per-thread scratch buffer. The K dimension is blocked by about `KC`: a B
+//! micro-panel (`KC × NR`, 96 KiB) and the chunk's A block stay in L2 while
+//! all row panels of a thread's M chunk reuse them, and each tile's
+//! accumulators go through memory once per K block (K blocks of 256, with
+//! the B micro-panel in L1, were ~8 % slower: three times the tile
+//! epilogues). The columns are walked in groups so the C block being
+//! accumulated stays in L2. The 12 × 32 micro-kernel and its epilogues are
+//! in `ops/tile.rs`.
 
-use super::activation::gelu_block;
+use super::aligned::AlignedVec;
+pub use super::pack::{pack_a_rows, MatRef, RowSource};
+use super::pack::{pack_rows, transpose, zeros, KT};
 use super::par;
 use super::simd::{isa, with_scratch, Isa, Slot};
+use super::tile::{tile, CTile, Store};
+pub use super::tile::{Epilogue, MR, NR};
 
-/// Columns per packed panel of `B`.
-pub const NR: usize = 32;
-/// Rows per packed panel of `A` (see [`gemm_packed_seq`]).
-pub const MR: usize = 12;
 /// Target depth of a K block.
-const KC: usize = 256;
+const KC: usize = 768;
 /// Most rows per thread chunk (12 panels: a 144 × 768 `A` block is 432 KiB).
 const MC_MAX: usize = 144;
 /// Column panels per group: the `MC_MAX × 256` C block stays in L2.
@@ -37,14 +33,15 @@ const NC_PANELS: usize = 8;
 pub struct PackedB {
     k: usize,
     n: usize,
-    data: Vec<f32>,
+    data: AlignedVec,
 }
 
 impl PackedB {
     /// Packs `B[kk][j] = f(kk, j)`.
     pub fn from_fn(k: usize, n: usize, f: impl Fn(usize, usize) -> f32) -> Self {
         let panels = n.div_ceil(NR);
-        let mut data = vec![0.0; panels * k * NR];
+        let mut buf = AlignedVec::zeroed(panels * k * NR);
+        let data = buf.as_mut_slice();
         for p in 0..panels {
             let base = p * k * NR;
             let cols = NR.min(n - p * NR);
@@ -55,18 +52,88 @@ impl PackedB {
                 }
             }
         }
-        Self { k, n, data }
+        Self { k, n, data: buf }
     }
 
     /// Packs a row-major K×N matrix.
     pub fn from_kn(b: &[f32], k: usize, n: usize) -> Self {
-        Self::from_fn(k, n, |kk, j| b[kk * n + j])
+        Self::from_rows(
+            MatRef {
+                data: b,
+                m: k,
+                stride: n,
+            },
+            n,
+        )
+    }
+
+    /// Packs the first `n` columns of the `b.m` rows of `b` (K = `b.m`):
+    /// whole runs of [`NR`] values are copied, nothing is transposed.
+    pub fn from_rows(b: MatRef<'_>, n: usize) -> Self {
+        let k = b.m;
+        assert!(
+            k == 0 || b.data.len() >= (k - 1) * b.stride + n,
+            "B too small"
+        );
+        let panels = n.div_ceil(NR);
+        let mut buf = AlignedVec::zeroed(panels * k * NR);
+        let data = buf.as_mut_slice();
+        for (p, panel) in data
+            .chunks_exact_mut((k * NR).max(1))
+            .enumerate()
+            .take(panels)
+        {
+            let cols = NR.min(n - p * NR);
+            for (kk, dst) in panel.chunks_exact_mut(NR).enumerate() {
+                let at = kk * b.stride + p * NR;
+                dst[..cols].copy_from_slice(&b.data[at..at + cols]);
+            }
+        }
+        Self { k, n, data: buf }
     }
 
     /// Packs the transpose of a row-major N×K matrix, i.e. a PyTorch
     /// `Linear` weight `(out, in)`, so that `C = A·Wᵀ`.
     pub fn from_nk(w: &[f32], n: usize, k: usize) -> Self {
-        Self::from_fn(k, n, |kk, j| w[j * k + kk])
+        Self::from_transposed(
+            MatRef {
+                data: w,
+                m: n,
+                stride: k,
+            },
+            k,
+            1.0,
+        )
+    }
+
+    /// Packs `scale · Aᵀ` for the `a.m × k` matrix `a` (N = `a.m`), reading
+    /// each row of `a` once (attention's `Qᵀ`, with the query scale).
+    pub fn from_transposed(a: MatRef<'_>, k: usize, scale: f32) -> Self {
+        let n = a.m;
+        assert!(
+            n == 0 || a.data.len() >= (n - 1) * a.stride + k,
+            "A too small"
+        );
+        let panels = n.div_ceil(NR);
+        let mut buf = AlignedVec::zeroed(panels * k * NR);
+        for (p, panel) in buf
+            .as_mut_slice()
+            .chunks_exact_mut((k * NR).max(1))
+            .take(panels)
+            .enumerate()
+        {
+            let cols = NR.min(n - p * NR);
+            for k0 in (0..k).step_by(KT) {
+                let kt = KT.min(k - k0);
+                let mut segs = [zeros(kt); NR];
+                for (j, seg) in segs.iter_mut().enumerate().take(cols) {
+                    let at = (p * NR + j) * a.stride + k0;
+                    *seg = &a.data[at..at + kt];
+                }
+                transpose(&segs, kt, scale, &mut panel[k0 * NR..(k0 + kt) * NR]);
+            }
+        }
+        Self { k, n, data: buf }
     }
 
     /// Inner dimension.
@@ -89,41 +156,23 @@ pub enum Bias<'a> {
     Col(&'a [f32]),
 }
 
-/// An element-wise function applied to every output after the bias.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Epilogue {
-    /// The product (plus bias) as is.
-    None,
-    /// [`gelu`](super::activation::gelu), exactly as
-    /// [`gelu_inplace`](super::activation::gelu_inplace) computes it.
-    Gelu,
-}
-
-/// A row-major view of `A`: `m` rows of `k` values, `stride` apart.
-#[derive(Debug, Clone, Copy)]
-pub struct MatRef<'a> {
-    /// Elements.
-    pub data: &'a [f32],
-    /// Rows.
-    pub m: usize,
-    /// Distance between row starts.
-    pub stride: usize,
-}
-
 fn check(a: MatRef<'_>, b: &PackedB, c: &[f32], ldc: usize) {
-    let (m, k, n) = (a.m, b.k, b.n);
+    check_out(a.m, b.n, c, ldc);
     assert!(
-        ldc >= n && c.len() >= m.saturating_sub(1) * ldc + n,
-        "output too small"
-    );
-    assert!(
-        m == 0 || a.data.len() >= (m - 1) * a.stride + k,
+        a.m == 0 || a.data.len() >= (a.m - 1) * a.stride + b.k,
         "A too small"
     );
 }
 
+fn check_out(m: usize, n: usize, c: &[f32], ldc: usize) {
+    assert!(
+        ldc >= n && c.len() >= m.saturating_sub(1) * ldc + n,
+        "output too small"
+    );
+}
+
 /// [`gemm`] on the calling thread only, for callers that already run in
-/// parallel (blocked attention).
+/// parallel.
 pub fn gemm_seq(a: MatRef<'_>, b: &PackedB, bias: Bias<'_>, c: &mut [f32], ldc: usize) {
     check(a, b, c, ldc);
     let (m, n) = (a.m, b.n);
@@ -135,7 +184,13 @@ pub fn gemm_seq(a: MatRef<'_>, b: &PackedB, bias: Bias<'_>, c: &mut [f32], ldc: 
     for (chunk, cblock) in c.chunks_mut(MC_MAX * ldc).enumerate() {
         let i0 = chunk * MC_MAX;
         let rows = MC_MAX.min(m - i0);
-        gemm_block(isa, a, i0, rows, b, bias, Epilogue::None, cblock, ldc);
+        let dest = Dest {
+            c: cblock,
+            ldc,
+            bias,
+            epilogue: Epilogue::None,
+        };
+        gemm_block(isa, &a, i0, rows, b, dest);
     }
 }
 
@@ -154,21 +209,35 @@ pub fn gemm_ex(
     c: &mut [f32],
     ldc: usize,
 ) {
+    check(a, b, c, ldc);
     gemm_isa(isa(), a, b, bias, epilogue, c, ldc);
 }
 
-/// [`gemm_ex`] with the kernels of `isa` (tests run every copy).
-fn gemm_isa(
-    isa: Isa,
-    a: MatRef<'_>,
+/// [`gemm_ex`] with `A`'s rows (`b.k()` values each) read from `a` as they
+/// are packed, e.g. a convolution's receptive fields gathered on the fly.
+pub fn gemm_rows(
+    a: impl RowSource,
     b: &PackedB,
     bias: Bias<'_>,
     epilogue: Epilogue,
     c: &mut [f32],
     ldc: usize,
 ) {
-    check(a, b, c, ldc);
-    let (m, n) = (a.m, b.n);
+    check_out(a.rows(), b.n, c, ldc);
+    gemm_isa(isa(), a, b, bias, epilogue, c, ldc);
+}
+
+/// [`gemm_rows`] with the kernels of `isa` (tests run every copy).
+fn gemm_isa(
+    isa: Isa,
+    a: impl RowSource,
+    b: &PackedB,
+    bias: Bias<'_>,
+    epilogue: Epilogue,
+    c: &mut [f32],
+    ldc: usize,
+) {
+    let (m, n) = (a.rows(), b.n);
     if m == 0 || n == 0 {
         return;
     }
@@ -186,40 +255,31 @@ fn gemm_isa(
     par::for_each_chunk(c, mc * ldc, |chunk, cblock| {
         let i0 = chunk * mc;
         let rows = mc.min(m - i0);
-        gemm_block(isa, a, i0, rows, b, bias, epilogue, cblock, ldc);
+        let dest = Dest {
+            c: cblock,
+            ldc,
+            bias,
+            epilogue,
+        };
+        gemm_block(isa, &a, i0, rows, b, dest);
     });
 }
 
-/// What the kernel does with a finished tile.
-#[derive(Clone, Copy)]
-struct Store<'a> {
-    /// First K block: overwrite C (adding the bias) instead of adding to it.
-    first: bool,
-    /// Last K block: apply the epilogue.
-    last: bool,
-    /// This panel's bias, `cols` long.
-    bias: Option<&'a [f32]>,
+/// Where a block of rows of the product goes and what happens to it on
+/// the way: `c` with row stride `ldc`, then the bias and the epilogue.
+struct Dest<'a> {
+    c: &'a mut [f32],
+    ldc: usize,
+    bias: Bias<'a>,
     epilogue: Epilogue,
 }
 
-#[allow(clippy::too_many_arguments)]
-fn gemm_block(
-    isa: Isa,
-    a: MatRef<'_>,
-    i0: usize,
-    rows: usize,
-    b: &PackedB,
-    bias: Bias<'_>,
-    epilogue: Epilogue,
-    c: &mut [f32],
-    ldc: usize,
-) {
+/// Packs rows `i0..i0 + rows` of `a` and multiplies them into `dest`.
+fn gemm_block(isa: Isa, a: &impl RowSource, i0: usize, rows: usize, b: &PackedB, dest: Dest<'_>) {
     let k = b.k;
     with_scratch(Slot::GemmA, rows.div_ceil(MR) * MR * k, |apack| {
-        if k > 0 {
-            pack_a(a, i0, rows, k, apack);
-        }
-        gemm_packed_block(isa, apack, rows, b, bias, epilogue, c, ldc);
+        pack_rows(a, i0, rows, k, apack);
+        gemm_packed_block(isa, apack, rows, b.rows(0, k), false, dest);
     });
 }
 
@@ -232,6 +292,68 @@ pub fn gemm_packed_seq(
     m: usize,
     b: &PackedB,
     bias: Bias<'_>,
+    c: &mut [f32],
+    ldc: usize,
+) {
+    gemm_packed_rows(apack, m, b.rows(0, b.k), bias, false, c, ldc);
+}
+
+/// [`gemm_packed_seq`] with `A` (`m × keys.len()`, packed) multiplied by
+/// rows `keys` of `b` only, added to what `c` holds when `accumulate`
+/// (`C += A·B[keys]`), else written over it. For products summed over
+/// blocks of the inner dimension (attention's key blocks).
+pub fn gemm_packed_rows_of(
+    apack: &[f32],
+    m: usize,
+    b: &PackedB,
+    keys: std::ops::Range<usize>,
+    accumulate: bool,
+    c: &mut [f32],
+    ldc: usize,
+) {
+    let view = b.rows(keys.start, keys.len());
+    gemm_packed_rows(apack, m, view, Bias::None, accumulate, c, ldc);
+}
+
+/// Rows `k0..k0 + k` of a [`PackedB`]: in every column panel they are
+/// contiguous, `b.k()·NR` floats from the next panel's.
+#[derive(Clone, Copy)]
+struct PanelRows<'a> {
+    data: &'a [f32],
+    /// Rows per panel in `data`.
+    panel_k: usize,
+    k0: usize,
+    k: usize,
+    n: usize,
+}
+
+impl PanelRows<'_> {
+    /// Rows `pc..pc + kc` (of this view) of column panel `cp`.
+    fn block(&self, cp: usize, pc: usize, kc: usize) -> &[f32] {
+        let at = cp * self.panel_k * NR + (self.k0 + pc) * NR;
+        &self.data[at..at + kc * NR]
+    }
+}
+
+impl PackedB {
+    fn rows(&self, k0: usize, k: usize) -> PanelRows<'_> {
+        assert!(k0 + k <= self.k, "rows out of range");
+        PanelRows {
+            data: self.data.as_slice(),
+            panel_k: self.k,
+            k0,
+            k,
+            n: self.n,
+        }
+    }
+}
+
+fn gemm_packed_rows(
+    apack: &[f32],
+    m: usize,
+    b: PanelRows<'_>,
+    bias: Bias<'_>,
+    accumulate: bool,
     c: &mut [f32],
     ldc: usize,
 ) {
@@ -250,26 +372,39 @@ pub fn gemm_packed_seq(
         let i0 = chunk * MC_MAX;
         let rows = MC_MAX.min(m - i0);
         let ap = &apack[i0 * k..(i0 + rows.div_ceil(MR) * MR) * k];
-        gemm_packed_block(isa, ap, rows, b, bias, Epilogue::None, cblock, ldc);
+        let dest = Dest {
+            c: cblock,
+            ldc,
+            bias,
+            epilogue: Epilogue::None,
+        };
+        gemm_packed_block(isa, ap, rows, b, accumulate, dest);
     }
 }
 
-/// The blocked loops over one chunk of `rows` packed rows.
-#[allow(clippy::too_many_arguments)]
+/// The blocked loops over one chunk of `rows` packed rows; `accumulate`
+/// adds to C instead of overwriting it.
 fn gemm_packed_block(
     isa: Isa,
     apack: &[f32],
     rows: usize,
-    b: &PackedB,
-    bias: Bias<'_>,
-    epilogue: Epilogue,
-    c: &mut [f32],
-    ldc: usize,
+    b: PanelRows<'_>,
+    accumulate: bool,
+    dest: Dest<'_>,
 ) {
+    let Dest {
+        c,
+        ldc,
+        bias,
+        epilogue,
+    } = dest;
     let (k, n) = (b.k, b.n);
+    if k == 0 && accumulate {
+        return;
+    }
     let row_panels = rows.div_ceil(MR);
     let col_panels = n.div_ceil(NR);
-    // Equal K blocks of at most KC (K = 1301 → 6 × 217, not 5 × 256 + 21).
+    // Equal K blocks of at most KC (K = 6272 → 9 × 697, not 8 × 768 + 128).
     let k_blocks = k.div_ceil(KC).max(1);
     let kc_even = k.div_ceil(k_blocks);
     for g0 in (0..col_panels).step_by(NC_PANELS) {
@@ -277,10 +412,10 @@ fn gemm_packed_block(
             let pc = kb * kc_even;
             let kc = kc_even.min(k - pc);
             for cp in g0..col_panels.min(g0 + NC_PANELS) {
-                let bp = &b.data[cp * k * NR + pc * NR..cp * k * NR + (pc + kc) * NR];
+                let bp = b.block(cp, pc, kc);
                 let cols = NR.min(n - cp * NR);
                 let st = Store {
-                    first: kb == 0,
+                    first: kb == 0 && !accumulate,
                     last: kb + 1 == k_blocks,
                     bias: match bias {
                         Bias::None => None,
@@ -291,230 +426,17 @@ fn gemm_packed_block(
                 for rp in 0..row_panels {
                     let ap = &apack[rp * MR * k + pc * MR..rp * MR * k + (pc + kc) * MR];
                     let r = MR.min(rows - rp * MR);
-                    let ct = &mut c[rp * MR * ldc + cp * NR..];
-                    tile(isa, kc, ap, bp, ct, ldc, r, cols, st);
+                    let ct = CTile {
+                        c: &mut c[rp * MR * ldc + cp * NR..],
+                        ldc,
+                        rows: r,
+                        cols,
+                    };
+                    tile(isa, kc, ap, bp, ct, st);
                 }
             }
         }
     }
-}
-
-/// Packs the `a.m × k` matrix `a` for [`gemm_packed_seq`].
-pub fn pack_a_rows(a: MatRef<'_>, k: usize) -> Vec<f32> {
-    assert!(
-        a.m == 0 || a.data.len() >= (a.m - 1) * a.stride + k,
-        "A too small"
-    );
-    let mut out = vec![0.0f32; a.m.div_ceil(MR) * MR * k];
-    if k > 0 {
-        pack_a(a, 0, a.m, k, &mut out);
-    }
-    out
-}
-
-/// Packs rows `i0..i0 + rows` of `A` as `[row panel][k][MR]`, zero padded.
-fn pack_a(a: MatRef<'_>, i0: usize, rows: usize, k: usize, apack: &mut [f32]) {
-    // K in steps that keep the panel being written in L1.
-    const KT: usize = 256;
-    for (rp, dst) in apack.chunks_exact_mut(MR * k).enumerate() {
-        for k0 in (0..k).step_by(KT) {
-            let kt = KT.min(k - k0);
-            let dst = &mut dst[k0 * MR..(k0 + kt) * MR];
-            for r in 0..MR {
-                let i = rp * MR + r;
-                if i < rows {
-                    let at = (i0 + i) * a.stride + k0;
-                    for (d, &v) in dst.chunks_exact_mut(MR).zip(&a.data[at..at + kt]) {
-                        d[r] = v;
-                    }
-                } else {
-                    dst.chunks_exact_mut(MR).for_each(|d| d[r] = 0.0);
-                }
-            }
-        }
-    }
-}
-
-type Acc = [[f32; NR]; MR];
-
-/// One 12 × 32 tile in the best instruction set the CPU has.
-#[allow(clippy::too_many_arguments)]
-#[inline]
-fn tile(
-    isa: Isa,
-    kc: usize,
-    ap: &[f32],
-    bp: &[f32],
-    c: &mut [f32],
-    ldc: usize,
-    rows: usize,
-    cols: usize,
-    st: Store<'_>,
-) {
-    match isa {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: `isa()` checked that the CPU has AVX-512F and FMA.
-        Isa::Avx512 => unsafe { tile_avx512(kc, ap, bp, c, ldc, rows, cols, st) },
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: `isa()` checked that the CPU has AVX2 and FMA.
-        Isa::Avx2 => unsafe { tile_avx2(kc, ap, bp, c, ldc, rows, cols, st) },
-        Isa::Portable => tile_portable(kc, ap, bp, c, ldc, rows, cols, st),
-    }
-}
-
-/// Rows `R0..R0 + R`, columns `C0..C0 + C` of a tile, accumulated in
-/// registers over `kc` steps. `FMA` selects fused multiply-adds (only where
-/// the hardware has them: elsewhere `mul_add` is a slow library call).
-#[inline(always)]
-fn sub_tile<const R0: usize, const R: usize, const C0: usize, const C: usize, const FMA: bool>(
-    kc: usize,
-    ap: &[f32],
-    bp: &[f32],
-    acc: &mut Acc,
-) {
-    let mut s = [[0.0f32; C]; R];
-    // Iterators, not indices: no bounds checks between the FMAs, so each B
-    // vector is loaded once per step and A values are broadcast from memory.
-    for (a, b) in ap.chunks_exact(MR).zip(bp.chunks_exact(NR)).take(kc) {
-        for r in 0..R {
-            for j in 0..C {
-                let (av, bv) = (a[R0 + r], b[C0 + j]);
-                s[r][j] = if FMA {
-                    av.mul_add(bv, s[r][j])
-                } else {
-                    s[r][j] + av * bv
-                };
-            }
-        }
-    }
-    for r in 0..R {
-        acc[R0 + r][C0..C0 + C].copy_from_slice(&s[r]);
-    }
-}
-
-/// Writes the valid `rows × cols` of a tile into C (see [`Store`]).
-#[inline(always)]
-fn store(acc: &mut Acc, c: &mut [f32], ldc: usize, rows: usize, cols: usize, st: Store<'_>) {
-    if st.last && st.epilogue == Epilogue::Gelu {
-        // Finish the sums in the tile itself, then GELU on all of it at
-        // once: 384 contiguous values give the polynomial enough
-        // independent lanes (the padding lanes are zeros).
-        for (r, acc_row) in acc.iter_mut().enumerate().take(rows) {
-            let crow = &c[r * ldc..r * ldc + cols];
-            let acc_row = &mut acc_row[..cols];
-            match (st.first, st.bias) {
-                (true, None) => {}
-                (true, Some(bv)) => acc_row.iter_mut().zip(bv).for_each(|(a, &b)| *a += b),
-                (false, _) => acc_row.iter_mut().zip(crow).for_each(|(a, &cv)| *a += cv),
-            }
-        }
-        gelu_block(acc.as_flattened_mut());
-        for (r, acc_row) in acc.iter().enumerate().take(rows) {
-            c[r * ldc..r * ldc + cols].copy_from_slice(&acc_row[..cols]);
-        }
-        return;
-    }
-    for (r, acc_row) in acc.iter().enumerate().take(rows) {
-        let crow = &mut c[r * ldc..r * ldc + cols];
-        let acc_row = &acc_row[..cols];
-        match (st.first, st.bias) {
-            (true, None) => crow.copy_from_slice(acc_row),
-            (true, Some(bv)) => {
-                for ((cv, &av), &b) in crow.iter_mut().zip(acc_row).zip(bv) {
-                    *cv = av + b;
-                }
-            }
-            (false, _) => {
-                for (cv, &av) in crow.iter_mut().zip(acc_row) {
-                    *cv += av;
-                }
-            }
-        }
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn prefetch_tile(c: &[f32], ldc: usize, rows: usize, cols: usize) {
-    use std::arch::x86_64::{_mm_prefetch, _MM_HINT_ET0};
-    for r in 0..rows {
-        let row = &c[r * ldc..r * ldc + cols];
-        // SAFETY: a prefetch has no architectural effect, and both
-        // addresses lie inside the row.
-        unsafe {
-            _mm_prefetch::<_MM_HINT_ET0>(row.as_ptr().cast());
-            _mm_prefetch::<_MM_HINT_ET0>(row[cols - 1..].as_ptr().cast());
-        }
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn tile_avx512(
-    kc: usize,
-    ap: &[f32],
-    bp: &[f32],
-    c: &mut [f32],
-    ldc: usize,
-    rows: usize,
-    cols: usize,
-    st: Store<'_>,
-) {
-    prefetch_tile(c, ldc, rows, cols);
-    let mut acc = [[0.0f32; NR]; MR];
-    sub_tile::<0, MR, 0, NR, true>(kc, ap, bp, &mut acc);
-    store(&mut acc, c, ldc, rows, cols, st);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn tile_avx2(
-    kc: usize,
-    ap: &[f32],
-    bp: &[f32],
-    c: &mut [f32],
-    ldc: usize,
-    rows: usize,
-    cols: usize,
-    st: Store<'_>,
-) {
-    prefetch_tile(c, ldc, rows, cols);
-    // 6 × 16: 12 accumulators + 2 B vectors of the 16 ymm registers.
-    let mut acc = [[0.0f32; NR]; MR];
-    sub_tile::<0, 6, 0, 16, true>(kc, ap, bp, &mut acc);
-    sub_tile::<0, 6, 16, 16, true>(kc, ap, bp, &mut acc);
-    sub_tile::<6, 6, 0, 16, true>(kc, ap, bp, &mut acc);
-    sub_tile::<6, 6, 16, 16, true>(kc, ap, bp, &mut acc);
-    store(&mut acc, c, ldc, rows, cols, st);
-}
-
-#[allow(clippy::too_many_arguments)]
-fn tile_portable(
-    kc: usize,
-    ap: &[f32],
-    bp: &[f32],
-    c: &mut [f32],
-    ldc: usize,
-    rows: usize,
-    cols: usize,
-    st: Store<'_>,
-) {
-    // 4 × 8: 8 accumulators of 4 lanes (SSE2, wasm SIMD) or scalars.
-    let mut acc = [[0.0f32; NR]; MR];
-    macro_rules! row_band {
-        ($r0:literal) => {
-            sub_tile::<$r0, 4, 0, 8, false>(kc, ap, bp, &mut acc);
-            sub_tile::<$r0, 4, 8, 8, false>(kc, ap, bp, &mut acc);
-            sub_tile::<$r0, 4, 16, 8, false>(kc, ap, bp, &mut acc);
-            sub_tile::<$r0, 4, 24, 8, false>(kc, ap, bp, &mut acc);
-        };
-    }
-    row_band!(0);
-    row_band!(4);
-    row_band!(8);
-    store(&mut acc, c, ldc, rows, cols, st);
 }
 
 #[cfg(test)]
@@ -635,6 +557,22 @@ mod tests {
                 );
                 assert_eq!(got, want, "{isa:?} ({m},{k},{n})");
             }
+        }
+    }
+
+    #[test]
+    fn from_transposed_packs_the_scaled_transpose() {
+        for (n, k) in [(1, 1), (5, 3), (33, 300), (70, 513), (32, 0)] {
+            let stride = k + 2;
+            let a: Vec<f32> = (0..n * stride).map(|i| i as f32 * 0.25 - 7.0).collect();
+            let a_ref = MatRef {
+                data: &a,
+                m: n,
+                stride,
+            };
+            let got = PackedB::from_transposed(a_ref, k, 0.125);
+            let want = PackedB::from_fn(k, n, |kk, j| a[j * stride + kk] * 0.125);
+            assert_eq!(got.data.as_slice(), want.data.as_slice(), "({n},{k})");
         }
     }
 

@@ -88,22 +88,32 @@ pub fn aa_taps(input: usize, output: usize, filter: Filter) -> Vec<Taps> {
 pub fn apply_taps(x: &[f32], outer: usize, len: usize, inner: usize, taps: &[Taps]) -> Vec<f32> {
     let out_len = taps.len();
     let mut out = vec![0.0f32; outer * out_len * inner];
-    for o in 0..outer {
-        let src = &x[o * len * inner..(o + 1) * len * inner];
-        let dst = &mut out[o * out_len * inner..(o + 1) * out_len * inner];
-        for (i, t) in taps.iter().enumerate() {
-            for c in 0..inner {
-                // Same accumulation order as PyTorch: first product, then adds.
-                let mut acc = 0.0f32;
-                for (j, &w) in t.weights.iter().enumerate() {
-                    let v = src[(t.start + j) * inner + c] * w;
-                    acc = if j == 0 { v } else { acc + v };
-                }
-                dst[i * inner + c] = acc;
+    // Each outer slice on its own (a channel of the positional embedding):
+    // in parallel, in chunks of at least ~16K outputs.
+    let per = (out_len * inner).max(1);
+    let group = (1usize << 14).div_ceil(per);
+    super::par::for_each_chunk(&mut out, group * per, |g, chunk| {
+        for (oi, dst) in chunk.chunks_exact_mut(per).enumerate() {
+            let o = g * group + oi;
+            apply_taps_one(&x[o * len * inner..(o + 1) * len * inner], inner, taps, dst);
+        }
+    });
+    out
+}
+
+/// [`apply_taps`] for one outer slice.
+fn apply_taps_one(src: &[f32], inner: usize, taps: &[Taps], dst: &mut [f32]) {
+    for (i, t) in taps.iter().enumerate() {
+        for c in 0..inner {
+            // Same accumulation order as PyTorch: first product, then adds.
+            let mut acc = 0.0f32;
+            for (j, &w) in t.weights.iter().enumerate() {
+                let v = src[(t.start + j) * inner + c] * w;
+                acc = if j == 0 { v } else { acc + v };
             }
+            dst[i * inner + c] = acc;
         }
     }
-    out
 }
 
 /// Antialiased resize of a planar `channels × h × w` image to `oh × ow`,

@@ -21,13 +21,36 @@ pub enum Isa {
     Avx512,
 }
 
-/// Detects the instruction set once; later calls read a cached value.
+/// The environment variable that narrows [`isa`]: `avx2` or `portable`
+/// (also `avx512`, the default where the CPU has it). Read once, at the first
+/// call. It exists so that one AVX-512 machine can measure the AVX2 and the
+/// portable kernels in one run (`bench_cpu`); a value the CPU cannot run is
+/// lowered to the widest it can, and an unknown value is ignored.
+pub const ISA_ENV: &str = "MAPIT_CPU_ISA";
+
+/// The instruction set the hot loops use: the widest this CPU has, or
+/// narrower when [`ISA_ENV`] asks for it. Decided once; later calls read
+/// the cached value.
 #[inline]
 pub fn isa() -> Isa {
+    static CHOSEN: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+    *CHOSEN.get_or_init(|| {
+        let widest = detect();
+        match std::env::var(ISA_ENV)
+            .ok()
+            .as_deref()
+            .and_then(Isa::from_name)
+        {
+            Some(asked) if asked.rank() < widest.rank() => asked,
+            _ => widest,
+        }
+    })
+}
+
+/// The widest instruction set this CPU has.
+fn detect() -> Isa {
     #[cfg(target_arch = "x86_64")]
     {
-        // `is_x86_feature_detected!` caches CPUID in an atomic, so this is a
-        // few loads per call.
         let fma = std::arch::is_x86_feature_detected!("fma");
         if fma && std::arch::is_x86_feature_detected!("avx512f") {
             return Isa::Avx512;
@@ -37,6 +60,41 @@ pub fn isa() -> Isa {
         }
     }
     Isa::Portable
+}
+
+impl Isa {
+    /// The value of [`ISA_ENV`] that selects this instruction set.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Portable => "portable",
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => "avx2",
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => "avx512",
+        }
+    }
+
+    fn from_name(name: &str) -> Option<Isa> {
+        match name.trim().to_ascii_lowercase().as_str() {
+            "portable" => Some(Isa::Portable),
+            #[cfg(target_arch = "x86_64")]
+            "avx2" => Some(Isa::Avx2),
+            #[cfg(target_arch = "x86_64")]
+            "avx512" => Some(Isa::Avx512),
+            _ => None,
+        }
+    }
+
+    /// Wider sets rank higher; each includes what the lower ones run.
+    fn rank(self) -> u8 {
+        match self {
+            Isa::Portable => 0,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => 1,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => 2,
+        }
+    }
 }
 
 /// Runs `body` compiled for the widest instruction set [`isa`] reports.
@@ -73,21 +131,15 @@ unsafe fn avx2<R>(body: impl FnOnce() -> R) -> R {
 /// reused across calls so that large temporaries are not allocated — and
 /// page-faulted in — again for every layer.
 pub fn with_scratch<R>(slot: Slot, len: usize, f: impl FnOnce(&mut [f32]) -> R) -> R {
+    use super::aligned::AlignedVec;
     use std::cell::RefCell;
     thread_local! {
-        static BUFFERS: [RefCell<Vec<f32>>; 2] = const {
-            [RefCell::new(Vec::new()), RefCell::new(Vec::new())]
-        };
+        static BUFFERS: [RefCell<AlignedVec>; 2] = Default::default();
     }
     BUFFERS.with(|b| match b[slot as usize].try_borrow_mut() {
-        Ok(mut v) => {
-            if v.len() < len {
-                v.resize(len, 0.0);
-            }
-            f(&mut v[..len])
-        }
+        Ok(mut v) => f(v.grow(len)),
         // Re-entered on this thread (not expected): a fresh buffer.
-        Err(_) => f(&mut vec![0.0; len]),
+        Err(_) => f(AlignedVec::zeroed(len).as_mut_slice()),
     })
 }
 

@@ -36,7 +36,9 @@ pub fn map_page(cfg: &SiteConfig, places: &[MapPlace], splits: &[(String, usize)
 <p id="map-status" role="status">The interactive map needs JavaScript and WebGL; below is a static plot of the positions.</p>
 <ul class="legend" aria-label="Splits">"#,
     );
-    for (i, (n, c)) in splits.iter().enumerate() {
+    // A split of the site's without images here keeps its place (and so
+    // its colour) but takes no room in the legend.
+    for (i, (n, c)) in splits.iter().enumerate().filter(|(_, (_, c))| *c > 0) {
         let _ = write!(
             b,
             r#"<li><span class="swatch sw-split-{i}"></span>{} ({})</li>"#,

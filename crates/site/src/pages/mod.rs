@@ -11,7 +11,7 @@ mod sample;
 pub use gallery::{gallery_page, GalleryItem};
 pub use map::{map_page, MapPlace, PLOT_SIZE};
 pub use overview::{overview_page, GalleryRef};
-pub use sample::{sample_page, SampleNav};
+pub use sample::{linked_sample_page, sample_page, DatasetFiles, SampleNav};
 
 #[cfg(test)]
 mod tests {

@@ -1,14 +1,18 @@
 //! A sample's page (`samples/<place>/<id>.html`): the photo, the mask,
 //! the visibility mask, the metadata, and links to Mapillary, the app (where
-//! the site has one), the neighbours and its gallery page.
+//! the site has one), the neighbours and its gallery page. A site published
+//! alone shows its own copies; one beside its dataset shows the dataset's
+//! photo and links its mask files.
 
 use std::fmt::Write;
 
 use crate::config::SiteConfig;
 use crate::dataset::{format_utc, Sample};
 use crate::escape::{html, slug, url_component};
-use crate::layout::{layout, Section};
-use crate::urls::{app_link, gallery_path, image_path, root_of, sample_path, ImageKind};
+use crate::layout::{class_legend, layout, Section};
+use crate::urls::{
+    app_link, dataset_file_url, gallery_path, image_path, root_of, sample_path, ImageKind,
+};
 
 /// Where a sample page links to besides itself.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -26,9 +30,40 @@ fn fmt_opt(x: Option<f64>, decimals: usize) -> String {
         .unwrap_or_else(|| "—".into())
 }
 
+/// A sample's own files in the dataset, as `/`-separated paths from the
+/// dataset's root (`lund/images/<view>.jpg`), for a page that shows and
+/// links them instead of copies ([`SiteConfig::dataset_url`]).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct DatasetFiles {
+    /// The photo.
+    pub photo: String,
+    /// The semantic mask (`.npy` or `.npz`).
+    pub mask: String,
+    /// The visibility mask, where there is one.
+    pub visibility: Option<String>,
+}
+
 /// A sample's page: the photo, the mask, the visibility mask, metadata and
-/// links (Mapillary, the app, neighbours, its gallery page).
+/// links (Mapillary, the app, neighbours, its gallery page), with the
+/// site's copies of the pictures.
 pub fn sample_page(cfg: &SiteConfig, s: &Sample, nav: &SampleNav) -> String {
+    render(cfg, s, nav, None)
+}
+
+/// [`sample_page`] of a site that links its dataset: the dataset's own
+/// photo, the site's palette picture of the mask with the legend beside
+/// it, and links to the mask files. Falls back to [`sample_page`] where
+/// `cfg` has no [`SiteConfig::dataset_url`].
+pub fn linked_sample_page(
+    cfg: &SiteConfig,
+    s: &Sample,
+    nav: &SampleNav,
+    files: &DatasetFiles,
+) -> String {
+    render(cfg, s, nav, Some(files))
+}
+
+fn render(cfg: &SiteConfig, s: &Sample, nav: &SampleNav, files: Option<&DatasetFiles>) -> String {
     let id = &s.view.id;
     let path = sample_path(&s.place, id);
     let root = root_of(&path);
@@ -40,8 +75,6 @@ pub fn sample_page(cfg: &SiteConfig, s: &Sample, nav: &SampleNav) -> String {
 <h1>Image {e}</h1>
 <p class="lead"><a href="https://www.mapillary.com/app/?pKey={}">View on Mapillary</a>{}</p>
 <div class="pairs">
-<figure><img class="photo" src="{root}{}" alt="Photo {e}"><figcaption>The undistorted photo (FPV).</figcaption></figure>
-<figure><img class="preview" src="{root}{}" alt="BEV mask {e} with legend"><figcaption>The BEV mask; Mapper's 50 m × 50 m window outlined, hidden cells shaded.</figcaption></figure>
 "#,
         html(&gallery_path(&s.place, &s.split, nav.gallery_page.max(1))),
         html(&s.place),
@@ -54,19 +87,10 @@ pub fn sample_page(cfg: &SiteConfig, s: &Sample, nav: &SampleNav) -> String {
                 html(&u)
             ))
             .unwrap_or_default(),
-        html(&image_path(&s.place, id, ImageKind::Photo)),
-        html(&image_path(&s.place, id, ImageKind::Preview)),
     );
-    if s.has_visibility {
-        let _ = writeln!(
-            b,
-            r#"<figure><img class="vis" src="{root}{}" alt="Visibility mask {e}"><figcaption>Visibility: white seen by the camera, grey hidden behind buildings.</figcaption></figure>"#,
-            html(&image_path(&s.place, id, ImageKind::Visibility))
-        );
-    } else {
-        b.push_str(
-            "<figure><figcaption>No visibility mask in the dataset.</figcaption></figure>\n",
-        );
+    match files.zip(cfg.dataset_url.as_deref()) {
+        Some((f, dataset)) => linked_pictures(&mut b, s, &root, f, dataset),
+        None => copied_pictures(&mut b, s, &root),
     }
     b.push_str("</div>\n<h2>Metadata</h2>\n<table class=\"meta\"><tbody>\n");
     let mut row = |k: &str, v: String| {
@@ -207,4 +231,63 @@ pub fn sample_page(cfg: &SiteConfig, s: &Sample, nav: &SampleNav) -> String {
         "",
         &b,
     )
+}
+
+/// The figures of a site that carries copies: its photo, the mask's
+/// preview with legend, the visibility mask.
+fn copied_pictures(b: &mut String, s: &Sample, root: &str) {
+    let id = &s.view.id;
+    let e = html(id);
+    let _ = write!(
+        b,
+        r#"<figure><img class="photo" src="{root}{}" alt="Photo {e}"><figcaption>The undistorted photo (FPV).</figcaption></figure>
+<figure><img class="preview" src="{root}{}" alt="BEV mask {e} with legend"><figcaption>The BEV mask; Mapper's 50 m × 50 m window outlined, hidden cells shaded.</figcaption></figure>
+"#,
+        html(&image_path(&s.place, id, ImageKind::Photo)),
+        html(&image_path(&s.place, id, ImageKind::Preview)),
+    );
+    if s.has_visibility {
+        let _ = writeln!(
+            b,
+            r#"<figure><img class="vis" src="{root}{}" alt="Visibility mask {e}"><figcaption>Visibility: white seen by the camera, grey hidden behind buildings.</figcaption></figure>"#,
+            html(&image_path(&s.place, id, ImageKind::Visibility))
+        );
+    } else {
+        b.push_str(
+            "<figure><figcaption>No visibility mask in the dataset.</figcaption></figure>\n",
+        );
+    }
+}
+
+/// The figures of a site beside its dataset: the dataset's photo, the
+/// site's small mask picture drawn at twice its size (the window and the
+/// camera marked by the stylesheet, the legend in HTML), and links to the
+/// dataset's mask files.
+fn linked_pictures(b: &mut String, s: &Sample, root: &str, f: &DatasetFiles, dataset: &str) {
+    let id = &s.view.id;
+    let e = html(id);
+    let file = |rel: &str| html(&format!("{root}{}", dataset_file_url(dataset, rel))).into_owned();
+    let _ = write!(
+        b,
+        r#"<figure><img class="photo" src="{}" alt="Photo {e}"><figcaption>The undistorted photo (FPV), the dataset's file.</figcaption></figure>
+<figure><div class="bev"><img class="mask" src="{root}{}" alt="BEV mask {e}" width="448" height="448"></div><figcaption>The BEV mask; Mapper's 50 m × 50 m window outlined, hidden cells shaded, the camera at the bottom. <a href="{}">Mask file</a>.</figcaption>{}</figure>
+"#,
+        file(&f.photo),
+        html(&image_path(&s.place, id, ImageKind::Mask)),
+        file(&f.mask),
+        class_legend(),
+    );
+    match (&f.visibility, s.has_visibility) {
+        (Some(v), true) => {
+            let _ = writeln!(
+                b,
+                r#"<figure><img class="vis" src="{root}{}" alt="Visibility mask {e}"><figcaption>Visibility: white seen by the camera, grey hidden behind buildings. <a href="{}">Visibility file</a>.</figcaption></figure>"#,
+                html(&image_path(&s.place, id, ImageKind::Visibility)),
+                file(v),
+            );
+        }
+        _ => b.push_str(
+            "<figure><figcaption>No visibility mask in the dataset.</figcaption></figure>\n",
+        ),
+    }
 }

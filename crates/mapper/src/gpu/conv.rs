@@ -1,0 +1,85 @@
+//! A decoder convolution on the device: its weights repacked as the B
+//! operand of the implicit-im2col product, `(cout, k·k·cin)` in (ky, kx, c)
+//! order to match the channels-last loader of `kernels/gemm_load_conv.wgsl`.
+
+use super::context::{Gpu, Matrix};
+use super::error::GpuError;
+use crate::decoder::ConvSpec;
+use crate::spec::Role;
+
+type Buffer = ::wgpu::Buffer;
+
+/// A convolution's weights and geometry on the device (recorded by
+/// [`Recorder::conv`](super::recorder::Recorder::conv)).
+#[derive(Debug)]
+pub(crate) struct GpuConv {
+    weight: Matrix,
+    pub(crate) bias: Option<Buffer>,
+    pub(crate) cout: usize,
+    pub(crate) cin: usize,
+    pub(crate) k: usize,
+    pub(crate) stride: usize,
+    pub(crate) pad: usize,
+}
+
+impl GpuConv {
+    /// Repacks and uploads (BatchNorm is already folded into `spec`); the
+    /// weights are kept as a [`Role::Conv`] matrix.
+    pub(crate) fn upload(gpu: &Gpu, spec: &ConvSpec, what: &str) -> Result<Self, GpuError> {
+        let (cout, cin, k) = (spec.cout, spec.cin, spec.k);
+        if spec.weight.len() != cout * cin * k * k {
+            return Err(GpuError::Shape(format!(
+                "{what}: {} weights for ({cout}, {cin}, {k}, {k})",
+                spec.weight.len()
+            )));
+        }
+        let kk = k * k * cin;
+        let mut packed = vec![0.0f32; cout * kk];
+        for o in 0..cout {
+            for c in 0..cin {
+                for t in 0..k * k {
+                    packed[o * kk + t * cin + c] = spec.weight[(o * cin + c) * k * k + t];
+                }
+            }
+        }
+        let bias = match &spec.bias {
+            Some(b) if b.len() == cout => Some(gpu.upload(what, b)?),
+            Some(b) => {
+                return Err(GpuError::Shape(format!(
+                    "{what}: {} biases for {cout} channels",
+                    b.len()
+                )))
+            }
+            None => None,
+        };
+        Ok(Self {
+            weight: gpu.upload_weight(what, Role::Conv, &packed)?,
+            bias,
+            cout,
+            cin,
+            k,
+            stride: spec.stride,
+            pad: spec.pad,
+        })
+    }
+
+    /// The packed weights.
+    pub(crate) fn weight(&self) -> &Matrix {
+        &self.weight
+    }
+
+    /// Output size for an `h × w` input.
+    pub(crate) fn out_size(&self, h: usize, w: usize) -> Result<(usize, usize), GpuError> {
+        let (hp, wp) = (h + 2 * self.pad, w + 2 * self.pad);
+        if hp < self.k || wp < self.k || self.stride == 0 {
+            return Err(GpuError::Shape(format!(
+                "{h}×{w} map is smaller than the {k}×{k} kernel",
+                k = self.k
+            )));
+        }
+        Ok((
+            (hp - self.k) / self.stride + 1,
+            (wp - self.k) / self.stride + 1,
+        ))
+    }
+}

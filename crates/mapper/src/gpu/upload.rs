@@ -1,0 +1,234 @@
+//! The model's weights on the device, uploaded by walking the
+//! [`ModelSpec`](crate::spec::ModelSpec) of the weights: every tensor is
+//! fetched with its shape checked, every matrix is kept in the precision its
+//! [`Role`](crate::spec::Role) and [`GpuOptions::weights`] allow, and the
+//! matrices are counted against the spec's list of them.
+//!
+//! BatchNorm is folded exactly as the CPU backend folds it
+//! ([`DecoderSpec`]), so both start from the same numbers.
+//!
+//! [`GpuOptions::weights`]: super::GpuOptions::weights
+
+use std::collections::HashMap;
+
+use super::context::{Gpu, Matrix};
+use super::conv::GpuConv;
+use super::error::GpuError;
+use crate::decoder::{BlockSpec, ConvSpec, DecoderSpec};
+use crate::spec::{
+    BlockTensors, ConvTensors, LinearTensors, NormTensors, ResBlockTensors, TensorSpec,
+};
+use crate::tensor::Tensor;
+use crate::weights::Weights;
+
+type Buffer = ::wgpu::Buffer;
+
+/// A weight matrix and its bias.
+pub(crate) type Linear = (Matrix, Buffer);
+
+/// A LayerNorm's γ and β.
+pub(crate) type Norm = (Buffer, Buffer);
+
+/// One transformer block.
+#[derive(Debug)]
+pub(crate) struct Block {
+    pub(crate) norm1: Norm,
+    pub(crate) qkv: Linear,
+    pub(crate) proj: Linear,
+    pub(crate) ls1: Buffer,
+    pub(crate) norm2: Norm,
+    pub(crate) fc1: Linear,
+    pub(crate) fc2: Linear,
+    pub(crate) ls2: Buffer,
+}
+
+/// One `BasicBlock` of the decoder.
+#[derive(Debug)]
+pub(crate) struct ResBlock {
+    pub(crate) conv1: GpuConv,
+    pub(crate) conv2: GpuConv,
+    pub(crate) downsample: Option<GpuConv>,
+}
+
+/// How a [`GpuBackend`](super::GpuBackend) keeps its weight matrices
+/// (linear, convolution and patch-embedding weights).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WeightStorage {
+    /// Weight matrices in all.
+    pub matrices: usize,
+    /// Those kept as f16.
+    pub f16_matrices: usize,
+    /// Their device memory in bytes.
+    pub bytes: u64,
+}
+
+/// Everything the forward pass reads, in the layout of the spec.
+#[derive(Debug)]
+pub(crate) struct DeviceWeights {
+    pub(crate) patch: Linear,
+    /// The tokens and the trained positional embedding stay on the host:
+    /// they are combined with the input-size-dependent resampling there.
+    pub(crate) cls: Vec<f32>,
+    pub(crate) registers: Vec<f32>,
+    pub(crate) pos: Vec<f32>,
+    pub(crate) blocks: Vec<Block>,
+    pub(crate) norm: Norm,
+    pub(crate) feat: Linear,
+    pub(crate) scale: Linear,
+    pub(crate) first: GpuConv,
+    pub(crate) layers: [[ResBlock; 2]; 3],
+    pub(crate) up: [GpuConv; 3],
+    pub(crate) head_conv: GpuConv,
+    pub(crate) head_out: GpuConv,
+    pub(crate) storage: WeightStorage,
+}
+
+impl DeviceWeights {
+    /// Uploads validated weights.
+    pub(crate) fn upload(gpu: &Gpu, weights: &Weights) -> Result<Self, GpuError> {
+        let spec = weights.spec();
+        let mut up = Uploader {
+            gpu,
+            weights,
+            kept: HashMap::new(),
+        };
+        let enc = &spec.encoder;
+        let blocks = enc
+            .blocks
+            .iter()
+            .map(|b| up.block(b))
+            .collect::<Result<Vec<_>, _>>()?;
+        let folded = DecoderSpec::new(weights);
+        let dec = &spec.decoder;
+        let mut layer = |i: usize| -> Result<[ResBlock; 2], GpuError> {
+            let (t, f) = (&dec.layers[i], &folded.layers[i]);
+            Ok([up.res_block(&t[0], &f[0])?, up.res_block(&t[1], &f[1])?])
+        };
+        let layers = [layer(0)?, layer(1)?, layer(2)?];
+        let mut conv = |i: usize| up.conv(&dec.up[i], &folded.up[i]);
+        let ups = [conv(0)?, conv(1)?, conv(2)?];
+        Ok(Self {
+            patch: up.linear(&enc.patch_embed)?,
+            cls: up.data(&enc.cls_token)?.to_vec(),
+            registers: up.data(&enc.register_tokens)?.to_vec(),
+            pos: up.data(&enc.pos_embed)?.to_vec(),
+            blocks,
+            norm: up.norm(&enc.norm)?,
+            feat: up.linear(&spec.feat_projection)?,
+            scale: up.linear(&spec.scale_classifier)?,
+            first: up.conv(&dec.first, &folded.first)?,
+            layers,
+            up: ups,
+            head_conv: up.conv(&dec.head_conv, &folded.head_conv)?,
+            head_out: up.conv(&dec.head_out, &folded.head_out)?,
+            // Last, once everything is uploaded.
+            storage: up.storage()?,
+        })
+    }
+}
+
+/// Uploads tensors of the spec and keeps account of the matrices.
+struct Uploader<'a> {
+    gpu: &'a Gpu,
+    weights: &'a Weights,
+    /// Each matrix uploaded, by its name in the spec: f16 or not, and bytes.
+    kept: HashMap<&'a str, (bool, u64)>,
+}
+
+impl<'a> Uploader<'a> {
+    fn data(&self, t: &TensorSpec) -> Result<&'a [f32], GpuError> {
+        self.weights
+            .fetch(t)
+            .map(Tensor::data)
+            .map_err(|e| GpuError::Shape(e.to_string()))
+    }
+
+    /// A tensor that is not a matrix, in f32.
+    fn vector(&self, t: &TensorSpec) -> Result<Buffer, GpuError> {
+        self.gpu.upload(&t.name, self.data(t)?)
+    }
+
+    /// `data` as the matrix `t` (its own values, or a repacking of them),
+    /// kept as its role says.
+    fn matrix(&mut self, t: &'a TensorSpec, data: &[f32]) -> Result<Matrix, GpuError> {
+        let m = self.gpu.upload_weight(&t.name, t.role, data)?;
+        self.keep(t, &m);
+        Ok(m)
+    }
+
+    fn keep(&mut self, t: &'a TensorSpec, m: &Matrix) {
+        self.kept.insert(&t.name, (m.half, m.buf.size()));
+    }
+
+    fn linear(&mut self, t: &'a LinearTensors) -> Result<Linear, GpuError> {
+        let w = self.data(&t.weight)?;
+        Ok((self.matrix(&t.weight, w)?, self.vector(&t.bias)?))
+    }
+
+    fn norm(&self, t: &NormTensors) -> Result<Norm, GpuError> {
+        Ok((self.vector(&t.weight)?, self.vector(&t.bias)?))
+    }
+
+    fn block(&mut self, t: &'a BlockTensors) -> Result<Block, GpuError> {
+        Ok(Block {
+            norm1: self.norm(&t.norm1)?,
+            qkv: self.linear(&t.qkv)?,
+            proj: self.linear(&t.proj)?,
+            ls1: self.vector(&t.ls1)?,
+            norm2: self.norm(&t.norm2)?,
+            fc1: self.linear(&t.fc1)?,
+            fc2: self.linear(&t.fc2)?,
+            ls2: self.vector(&t.ls2)?,
+        })
+    }
+
+    /// The convolution `t`, as `folded` from its tensors.
+    fn conv(&mut self, t: &'a ConvTensors, folded: &ConvSpec) -> Result<GpuConv, GpuError> {
+        let c = GpuConv::upload(self.gpu, folded, &t.weight.name)?;
+        self.keep(&t.weight, c.weight());
+        Ok(c)
+    }
+
+    fn res_block(
+        &mut self,
+        t: &'a ResBlockTensors,
+        folded: &BlockSpec,
+    ) -> Result<ResBlock, GpuError> {
+        let downsample = match (&t.downsample, &folded.downsample) {
+            (Some(t), Some(f)) => Some(self.conv(t, f)?),
+            (None, None) => None,
+            _ => return Err(GpuError::Shape("downsample differs from the spec".into())),
+        };
+        Ok(ResBlock {
+            conv1: self.conv(&t.conv1, &folded.conv1)?,
+            conv2: self.conv(&t.conv2, &folded.conv2)?,
+            downsample,
+        })
+    }
+
+    /// The storage of every matrix the spec lists, each uploaded once.
+    fn storage(&self) -> Result<WeightStorage, GpuError> {
+        let mut s = WeightStorage {
+            matrices: 0,
+            f16_matrices: 0,
+            bytes: 0,
+        };
+        for t in self.weights.spec().matrices() {
+            let &(half, bytes) = self
+                .kept
+                .get(t.name.as_str())
+                .ok_or_else(|| GpuError::Shape(format!("{} was not uploaded", t.name)))?;
+            s.matrices += 1;
+            s.f16_matrices += usize::from(half);
+            s.bytes += bytes;
+        }
+        if s.matrices != self.kept.len() {
+            return Err(GpuError::Shape(format!(
+                "{} matrices uploaded, the spec lists {}",
+                self.kept.len(),
+                s.matrices
+            )));
+        }
+        Ok(s)
+    }
+}

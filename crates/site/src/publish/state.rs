@@ -1,0 +1,198 @@
+//! What a run leaves for the next one, so that a rerun over a dataset of a
+//! million images reads almost nothing: per place, a [`Fingerprint`] of
+//! its inputs and what the site-wide pages need of it. A place whose
+//! fingerprint is unchanged, under unchanged settings, is left as it is:
+//! its pages, pictures and map data are neither rendered, read nor listed
+//! again. The record sits beside the [`MARKER`](super::MARKER), outside
+//! the swept folders, and is written atomically after each place, so a
+//! killed run resumes after the last place it finished.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::UNIX_EPOCH;
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+use super::disk::Disk;
+use super::error::PublishError;
+use super::output::Output;
+use super::pictures::PictureSet;
+use super::place::PlaceIndex;
+
+/// The file, in the site's root, that records what the last run made.
+pub const STATE_FILE: &str = ".mapit-site-state.json";
+
+/// Bumped when the record's meaning changes, so an older record is
+/// ignored rather than misread.
+const STATE_VERSION: u32 = 1;
+
+/// What a run made, for the next one. `T` is what the caller keeps per
+/// place besides what the pages need (the CLI: the place's share of the
+/// statistics and what it reported).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SiteState<T> {
+    version: u32,
+    /// A [`Fingerprint`] of everything every page depends on (title,
+    /// settings, split names, the generator's version); when it changes
+    /// every place is made again.
+    pub settings: String,
+    /// Which pictures the places have; when it changes every picture is
+    /// made again.
+    pub pictures: PictureSet,
+    /// The places by name.
+    pub places: BTreeMap<String, PlaceRecord<T>>,
+}
+
+/// One place as the last run left it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlaceRecord<T> {
+    /// A [`Fingerprint`] of the place's inputs.
+    pub inputs: String,
+    /// What the site-wide pages need of it.
+    pub index: PlaceIndex,
+    /// The caller's own record of it.
+    pub extra: T,
+}
+
+impl<T> SiteState<T> {
+    /// An empty record for a run under `settings` that makes `pictures`.
+    pub fn new(settings: String, pictures: PictureSet) -> SiteState<T> {
+        SiteState {
+            version: STATE_VERSION,
+            settings,
+            pictures,
+            places: BTreeMap::new(),
+        }
+    }
+}
+
+/// A 64-bit FNV-1a digest of a place's inputs or of a site's settings:
+/// texts, and files by size and modification time (which a file written in
+/// place, or replaced by a rename, changes; and a folder's time changes
+/// whenever a file is added, removed or renamed into it).
+#[derive(Clone, Debug)]
+pub struct Fingerprint(u64);
+
+impl Default for Fingerprint {
+    fn default() -> Self {
+        Fingerprint(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fingerprint {
+    fn bytes(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+
+    /// Adds a text (with its length, so `ab`+`c` and `a`+`bc` differ).
+    pub fn text(&mut self, s: &str) -> &mut Self {
+        self.bytes(&(s.len() as u64).to_le_bytes());
+        self.bytes(s.as_bytes());
+        self
+    }
+
+    /// Adds a file or folder by path, size and modification time; a
+    /// missing one counts as such.
+    pub fn file(&mut self, disk: &dyn Disk, path: &Path) -> &mut Self {
+        self.text(&path.to_string_lossy());
+        match disk.stamp(path) {
+            Some(s) => {
+                let ns = s
+                    .modified
+                    .duration_since(UNIX_EPOCH)
+                    .map(|d| d.as_nanos())
+                    .unwrap_or(0);
+                self.bytes(&s.len.to_le_bytes());
+                self.bytes(&ns.to_le_bytes());
+            }
+            None => self.bytes(b"missing"),
+        }
+        self
+    }
+
+    /// The digest, as 16 hex digits.
+    pub fn finish(&self) -> String {
+        format!("{:016x}", self.0)
+    }
+}
+
+impl Output<'_> {
+    /// The record the last run left, if there is one this version reads;
+    /// the caller compares its settings with the run's.
+    pub fn load_state<T: DeserializeOwned>(&self) -> Option<SiteState<T>> {
+        let bytes = self.disk.read(&self.root().join(STATE_FILE)).ok()?;
+        let state: SiteState<T> = serde_json::from_slice(&bytes).ok()?;
+        (state.version == STATE_VERSION).then_some(state)
+    }
+
+    /// Writes the record for the next run, unless the file already holds
+    /// it (a rerun that changes nothing writes nothing).
+    pub fn save_state<T: Serialize>(&self, state: &SiteState<T>) -> Result<(), PublishError> {
+        let path = self.root().join(STATE_FILE);
+        let bytes = serde_json::to_vec(state).expect("the record serialises");
+        if self.disk.read(&path).is_ok_and(|old| old == bytes) {
+            return Ok(());
+        }
+        self.write(&path, &bytes)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::mem_disk::MemDisk;
+    use super::*;
+
+    #[test]
+    fn a_record_is_read_back_and_written_only_when_it_changes() {
+        let disk = MemDisk::default();
+        let out = Output::claim(&disk, Path::new("/site")).unwrap();
+        assert!(out.load_state::<u32>().is_none());
+        let mut state = SiteState::new("a".into(), PictureSet::ForLinks);
+        state.places.insert(
+            "lund".into(),
+            PlaceRecord {
+                inputs: "1".into(),
+                index: PlaceIndex::default(),
+                extra: 7u32,
+            },
+        );
+        out.save_state(&state).unwrap();
+        assert_eq!(out.load_state::<u32>(), Some(state.clone()));
+        disk.add(Path::new("/site/.mapit-site-state.json"), b"{not json");
+        assert!(
+            out.load_state::<u32>().is_none(),
+            "a broken record is ignored"
+        );
+        out.save_state(&state).unwrap();
+        let t = disk.modified(Path::new("/site/.mapit-site-state.json"));
+        out.save_state(&state).unwrap();
+        assert_eq!(
+            disk.modified(Path::new("/site/.mapit-site-state.json")),
+            t,
+            "an unchanged record is not written again"
+        );
+    }
+
+    #[test]
+    fn fingerprints_see_sizes_times_and_missing_files() {
+        let disk = MemDisk::default();
+        let p = Path::new("/data/lund/dump.json");
+        let fp = |disk: &MemDisk| Fingerprint::default().file(disk, p).finish();
+        let missing = fp(&disk);
+        disk.add(p, b"{}");
+        let one = fp(&disk);
+        assert_ne!(one, missing);
+        assert_eq!(fp(&disk), one);
+        disk.add(p, b"{}");
+        assert_ne!(fp(&disk), one, "a newer file");
+        let mut a = Fingerprint::default();
+        a.text("ab").text("c");
+        let mut b = Fingerprint::default();
+        b.text("a").text("bc");
+        assert_ne!(a.finish(), b.finish());
+    }
+}
