@@ -2,7 +2,7 @@
 //! scores: `Sᵀ` (keys × queries) arrives from the matrix product with the
 //! queries contiguous, so the maximum and the exponentials vectorise across
 //! queries, and the probabilities are written straight into the packed-`A`
-//! layout of [`gemm_packed_acc`](super::matmul::gemm_packed_acc)
+//! layout of [`gemm_packed_rows_of`](super::matmul::gemm_packed_rows_of)
 //! (`[query panel][key][MR]`) for the product with `V`.
 //!
 //! The maximum is a running one (the online softmax): each block is
@@ -13,7 +13,7 @@
 //! in the same order, so results do not depend on the copy.
 
 use super::exp::exp_nonpositive_many;
-use super::lanes::{Lanes, Portable, Vector};
+use super::lanes::{Lanes, Portable};
 use super::matmul::MR;
 use super::simd::{isa, Isa};
 
@@ -105,13 +105,13 @@ struct Block<'a> {
 unsafe fn block_avx512(b: &mut Block<'_>) {
     // One key (three registers) per step: with two, LLVM keeps the
     // 16-lane arrays on the stack and the loop runs several times slower.
-    block_lanes::<Vector<16>, 48, 3, 3>(b)
+    block_lanes::<super::lanes::Vector<16>, 48, 3, 3>(b)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn block_avx2(b: &mut Block<'_>) {
-    block_lanes::<Vector<8>, 24, 3, 6>(b)
+    block_lanes::<super::lanes::Vector<8>, 24, 3, 6>(b)
 }
 
 /// The kernel over `V`: the queries go in chunks of `CHUNK` (whole panels
