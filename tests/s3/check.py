@@ -100,10 +100,6 @@ def run(mapit, tmp, procs):
     one_out = curate("--out", str(one)).stdout
     ratio_one = per_pair(one_out)
     pairs = int(re.search(r"for (\d+) kept", one_out).group(1))
-    # The requests that are not photos (Nominatim, tiles, Graph, Overpass):
-    # the set-up's, which the first shard makes before any photo.
-    setup_requests = int(re.search(r"requests: (\d+)", one_out).group(1)) - int(
-        re.search(r"cdn (\d+)", one_out).group(1))
 
     # Shard 1 first, killed once it has sent some photos.
     p = subprocess.Popen([mapit, "curate", "--config", str(config), "-q", "--out", url,
@@ -141,9 +137,9 @@ def run(mapit, tmp, procs):
     assert not (extra or missing or differ), f"extra {extra[:5]} missing {missing[:5]} differ {differ[:5]}"
     assert not [k for k in objects if k.endswith(".tmp")]
     # A part killed with -9 loses the counts of its last half second (its log
-    # is written every 500 ms); on a fast machine that can be the whole
-    # set-up and the photos it had sent.
-    lost = (setup_requests + partial) / pairs if killed else 0.0
+    # is written every 500 ms and as its set-up ends): at most the photos it
+    # had sent.
+    lost = partial / pairs if killed else 0.0
     assert ratio_one - lost - 0.05 * ratio_one <= ratio_job <= 1.05 * ratio_one, (ratio_job, ratio_one, lost)
     print(f"s3: 3 shards (shard 1 {'killed with SIGKILL after ' + str(partial) + ' photos and ' if killed else ''}"
           f"rerun elsewhere) and finalize in {url} equal one run on disk: {len(files)} objects; "

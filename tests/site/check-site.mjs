@@ -75,31 +75,28 @@ function parseArgs(argv) {
   return out;
 }
 
-/** The site-relative file a served path names, or null outside the site. */
-function fileOf(root, pathname) {
-  if (!pathname.startsWith(PREFIX)) return null;
+/** The file of `dir`, served below `prefix`, that a path names, or null outside it. */
+function fileIn(dir, prefix, pathname) {
+  if (!pathname.startsWith(prefix)) return null;
   let rel;
   try {
-    rel = decodeURIComponent(pathname.slice(PREFIX.length));
+    rel = decodeURIComponent(pathname.slice(prefix.length));
   } catch {
     return null;
   }
   if (rel === '') rel = 'index.html';
-  const file = path.resolve(root, rel);
-  return file.startsWith(root + path.sep) ? file : null;
+  const file = path.resolve(dir, rel);
+  return file.startsWith(dir + path.sep) ? file : null;
+}
+
+/** The site-relative file a served path names, or null outside the site. */
+function fileOf(root, pathname) {
+  return fileIn(root, PREFIX, pathname);
 }
 
 /** The file of the served folder (--root) a path names, or null outside it. */
 function servedFile(opts, pathname) {
-  if (!opts.root) return fileOf(opts.site, pathname);
-  let rel;
-  try {
-    rel = decodeURIComponent(pathname.slice(1));
-  } catch {
-    return null;
-  }
-  const file = path.resolve(opts.root, rel);
-  return file.startsWith(opts.root + path.sep) ? file : null;
+  return opts.root ? fileIn(opts.root, '/', pathname) : fileOf(opts.site, pathname);
 }
 
 function serve(opts) {

@@ -51,8 +51,15 @@ pub fn input(photo: &Photo) -> Result<Preprocessed, String> {
 
 /// Reads a file the visitor picked.
 pub async fn read_file(file: &web_sys::File) -> Result<Vec<u8>, String> {
+    Ok(read_array(file).await?.to_vec())
+}
+
+/// Reads a file the visitor picked into a JS array: for bytes the page
+/// only hands on (a weights file, to the worker), never into its own
+/// memory.
+pub async fn read_array(file: &web_sys::File) -> Result<js_sys::Uint8Array, String> {
     let buf = JsFuture::from(file.array_buffer())
         .await
         .map_err(|e| format!("{} could not be read: {}", file.name(), js_text(e)))?;
-    Ok(js_sys::Uint8Array::new(&buf).to_vec())
+    Ok(js_sys::Uint8Array::new(&buf))
 }

@@ -12,7 +12,7 @@ use mapit_mapper::{preprocess, Camera, CpuBackend, Gravity, PreprocessOptions, T
 use mapit_photo::orient::orient_pinhole;
 use mapit_photo::Orientation;
 
-use crate::{fsio, image_io, verbosity::Verbosity, weights_file};
+use crate::{fsio, image_io, verbosity::Verbosity};
 
 /// Compute backend.
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -148,11 +148,7 @@ pub fn run(args: PredictArgs, v: Verbosity) -> Result<bool> {
         })?
         .to_string();
     let t0 = Instant::now();
-    let loaded = weights_file::load(&args.weights)?;
-    crate::weights_cmd::warn_ignored(&args.weights.display().to_string(), &loaded.weights);
-    if v.verbose > 0 && !v.quiet {
-        eprintln!("{}: {}", args.weights.display(), loaded.summary());
-    }
+    let loaded = crate::weights_cmd::load(&args.weights, v)?;
     let model = Model::new(&loaded.weights, args.backend)?;
     // The backends hold their own (packed or uploaded) copies: the mapping
     // can go.

@@ -1,7 +1,7 @@
 //! `mapit weights convert`: a Lightning checkpoint, local or by URL, to
 //! compact safetensors.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use clap::{Args, Subcommand};
@@ -46,10 +46,23 @@ pub struct ConvertArgs {
 /// One warning on stderr naming the tensors of `source` that the
 /// architecture does not read (MIA's legacy confidence head is dropped
 /// without one); printed also with `--quiet`.
-pub fn warn_ignored(source: &str, weights: &Weights) {
+fn warn_ignored(source: &str, weights: &Weights) {
     if let Some(w) = weights.ignored_warning() {
         eprintln!("warning: {source}: {w}");
     }
+}
+
+/// Maps and loads the weights file at `path` ([`weights_file::load`]),
+/// warns about the tensors it ignores ([`warn_ignored`]) and, with `-v`,
+/// says how long the load took and how much is used in place.
+pub fn load(path: &Path, v: Verbosity) -> Result<weights_file::Loaded> {
+    let loaded = weights_file::load(path)?;
+    let name = path.display();
+    warn_ignored(&name.to_string(), &loaded.weights);
+    if v.verbose > 0 && !v.quiet {
+        eprintln!("{name}: {}", loaded.summary());
+    }
+    Ok(loaded)
 }
 
 pub fn run(cmd: WeightsCmd, v: Verbosity) -> Result<bool> {
@@ -59,11 +72,7 @@ pub fn run(cmd: WeightsCmd, v: Verbosity) -> Result<bool> {
             let kind = if a.f16 { "f16" } else { "f32" };
             match (&a.input, &a.from_url) {
                 (Some(input), _) => {
-                    let loaded = weights_file::load(input)?;
-                    warn_ignored(&input.display().to_string(), &loaded.weights);
-                    if v.verbose > 0 && !v.quiet {
-                        eprintln!("{}: {}", input.display(), loaded.summary());
-                    }
+                    let loaded = load(input, v)?;
                     let out = loaded.weights.to_safetensors(store);
                     fsio::write_atomic(&a.output, &out)?;
                     if !v.quiet {
@@ -118,12 +127,8 @@ pub fn run(cmd: WeightsCmd, v: Verbosity) -> Result<bool> {
             }
         }
         WeightsCmd::Inspect { file } => {
-            let loaded = weights_file::load(&file)?;
+            let loaded = load(&file, v)?;
             let w = &loaded.weights;
-            warn_ignored(&file.display().to_string(), w);
-            if v.verbose > 0 && !v.quiet {
-                eprintln!("{}: {}", file.display(), loaded.summary());
-            }
             println!("{}: {} tensors", file.display(), w.tensors().len());
             println!("{:#?}", w.config());
         }

@@ -241,6 +241,16 @@ fn attr_values<'a>(html: &'a str, attr: &str) -> Vec<&'a str> {
         .collect()
 }
 
+/// The `href` and `src` values of a page that name files of the site or
+/// its dataset: fragments, `data:` and other hosts' URLs left out.
+fn local_urls(html: &str) -> Vec<&str> {
+    attr_values(html, "href")
+        .into_iter()
+        .chain(attr_values(html, "src"))
+        .filter(|u| !(u.starts_with('#') || u.starts_with("data:") || u.contains("://")))
+        .collect()
+}
+
 /// The site-relative file a relative URL on page `page` points to.
 fn resolve(page: &str, url: &str) -> String {
     let url = url.split(['#', '?']).next().unwrap();
@@ -577,13 +587,7 @@ fn broken_links(site: &Path) -> Vec<String> {
     let mut checked = 0;
     for rel in files.keys().filter(|k| k.ends_with(".html")) {
         let html = String::from_utf8_lossy(&files[rel]).into_owned();
-        for url in attr_values(&html, "href")
-            .into_iter()
-            .chain(attr_values(&html, "src"))
-        {
-            if url.starts_with('#') || url.starts_with("data:") || url.contains("://") {
-                continue;
-            }
+        for url in local_urls(&html) {
             checked += 1;
             let target = resolve(rel, url);
             if url.starts_with('/') || !site.join(&target).is_file() {
@@ -749,40 +753,17 @@ fn app_copied_into_the_site_is_linked_and_nothing_is_broken() {
     assert!(!fresh.exists());
 }
 
-/// Percent-decodes a URL path (the links to a dataset's files encode its
-/// real names).
-fn percent_decode(s: &str) -> String {
-    let b = s.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        if b[i] == b'%' && i + 2 < b.len() {
-            let hex = std::str::from_utf8(&b[i + 1..i + 3]).unwrap();
-            out.push(u8::from_str_radix(hex, 16).unwrap());
-            i += 3;
-        } else {
-            out.push(b[i]);
-            i += 1;
-        }
-    }
-    String::from_utf8(out).unwrap()
-}
-
 /// The file a relative URL on the page at `page` (a path on disk) names,
-/// wherever it leads, inside the site or out of it.
+/// wherever it leads, inside the site or out of it, as a browser resolves
+/// it (percent-escapes decoded: the links to a dataset's files encode its
+/// real names).
 fn target_of(page: &Path, url: &str) -> PathBuf {
-    let url = url.split(['#', '?']).next().unwrap().replace("&amp;", "&");
-    let mut at = page.parent().unwrap().to_path_buf();
-    for seg in url.split('/') {
-        match seg {
-            ".." => {
-                at.pop();
-            }
-            "." | "" => {}
-            s => at.push(percent_decode(s)),
-        }
-    }
-    at
+    url::Url::from_file_path(page)
+        .unwrap()
+        .join(&url.replace("&amp;", "&"))
+        .unwrap()
+        .to_file_path()
+        .unwrap()
 }
 
 /// `mapit site --link-dataset` with the site inside the dataset: sample
@@ -808,11 +789,15 @@ fn linked_site_inside_the_dataset() {
         args.extend_from_slice(extra);
         mapit(&args)
     };
-    let o = run(&site, &["--link-dataset", "-q"]);
+    // Not quiet: `-q` would hide the note whether or not it is due.
+    let o = run(&site, &["--link-dataset"]);
     let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
     // The two broken samples are left out as before.
     assert_eq!(o.status.code(), Some(1), "{stderr}");
-    assert!(!stderr.contains("note:"), "inside the dataset: {stderr}");
+    assert!(
+        !stderr.contains("note: sample pages link"),
+        "inside the dataset: {stderr}"
+    );
     let files = snapshot(&site);
     let good: usize = made.good.values().map(Vec::len).sum();
     assert!(!files
@@ -866,13 +851,7 @@ fn linked_site_inside_the_dataset() {
     let mut checked = 0;
     for rel in files.keys().filter(|k| k.ends_with(".html")) {
         let html = String::from_utf8(files[rel].clone()).unwrap();
-        for url in attr_values(&html, "href")
-            .into_iter()
-            .chain(attr_values(&html, "src"))
-        {
-            if url.starts_with('#') || url.starts_with("data:") || url.contains("://") {
-                continue;
-            }
+        for url in local_urls(&html) {
             checked += 1;
             let t = target_of(&site.join(rel), url);
             assert!(t.is_file(), "{rel}: {url} → {} missing", t.display());

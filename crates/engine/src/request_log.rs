@@ -19,9 +19,9 @@ use crate::state;
 const RUNS_DIR: &str = "runs";
 
 /// A part's request counts, written every [`RequestLog::EVERY`] (when
-/// they changed) and when it ends to `shards/runs/<part>/<run>.json` (and
-/// the mirror), from a thread of its own; the run id keeps every run of a
-/// part apart.
+/// they changed), when flushed (as each phase ends) and when it ends to
+/// `shards/runs/<part>/<run>.json` (and the mirror), from a thread of its
+/// own; the run id keeps every run of a part apart.
 pub(crate) struct RequestLog {
     done: Arc<AtomicBool>,
     writer: Arc<dyn Fn() + Send + Sync>,

@@ -75,9 +75,9 @@ impl Engine {
             }
         }
         fsio::create_dir(&self.out)?;
-        // A sharded job's parts log their requests every few seconds, so a
-        // part killed with -9 still counts (all but its last seconds) in
-        // the job's totals.
+        // A sharded job's parts log their requests every half second and
+        // when the set-up ends, so a part killed with -9 still counts (all
+        // but its last half second) in the job's totals.
         let log = mode
             .log_part()
             .map(|p| RequestLog::start(&self.out, self.mirror.clone(), &p, client.clone()));
@@ -205,6 +205,12 @@ impl Job<'_> {
                 r.fail(&self.ctx, e).map_err(|e| fatal(&self.ctx, e))?;
             }
         }
+        // The set-up's requests are logged as soon as it ends: on a fast
+        // machine it is over before the log's first tick, and a part
+        // killed with -9 among its first photos would lose them all.
+        if let Some(l) = &self.log {
+            l.flush();
+        }
         Ok(())
     }
 
@@ -212,9 +218,6 @@ impl Job<'_> {
     fn end_setup(&mut self) -> Result<RunReport, EngineError> {
         for r in &mut self.runs {
             r.close(&self.ctx).map_err(|e| fatal(&self.ctx, e))?;
-        }
-        if let Some(l) = &self.log {
-            l.flush();
         }
         Ok(self.report(self.ctx.client.counts()))
     }

@@ -2,7 +2,7 @@
 
 use crate::config::MapperConfig;
 use crate::decoder::Decoder;
-use crate::input::{InputGrid, MEAN, STD};
+use crate::input::{ForwardError, InputGrid, MEAN, STD};
 use crate::ops::activation::sigmoid;
 use crate::ops::matmul::{gemm, Bias, MatRef, PackedB};
 use crate::ops::resize::nearest_index;
@@ -12,9 +12,6 @@ use crate::spec::TensorSpec;
 use crate::tensor::Tensor;
 use crate::vit::Vit;
 use crate::weights::Weights;
-
-// Kept under this path too: both backends report it.
-pub use crate::input::ForwardError;
 
 /// A stage of the forward pass, in order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

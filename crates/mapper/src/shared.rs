@@ -1,8 +1,8 @@
 //! A byte buffer that tensors share instead of copying: the weights file as
-//! its caller holds it (a memory mapping in the CLI, fetched bytes in the
-//! browser), so `f32` tensors stored little-endian and aligned are used
-//! where they lie. The crate does no I/O; whoever opens the file owns the
-//! buffer and hands it over through [`SharedBytes::new`].
+//! its caller holds it (a memory mapping in the CLI), so `f32` tensors
+//! stored little-endian and aligned are used where they lie. The crate
+//! does no I/O; whoever opens the file owns the buffer and hands it over
+//! through [`SharedBytes::new`].
 
 use std::fmt;
 use std::sync::Arc;

@@ -8,8 +8,8 @@
 //! [`Weights::fetch`](crate::Weights::fetch) checks each tensor's shape
 //! against it when a backend fetches one (as candle's `VarBuilder` does),
 //! the CPU backend builds its layers from its structure, and the GPU
-//! backend decides from each tensor's [`Role`] whether it is a matrix that
-//! may be kept as f16, and counts those matrices by walking it.
+//! backend uploads from it too, counting the matrices it keeps (as f16
+//! where allowed) against those whose [`Role`] is a matrix's.
 //!
 //! The names do not depend on the sizes, so [`ModelSpec::from_shapes`]
 //! reads the sizes back from a file's shapes under the same names.

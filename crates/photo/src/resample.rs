@@ -152,29 +152,10 @@ pub fn resize_area(src: &Rgb8Image, w: u32, h: u32) -> Result<Rgb8Image, PhotoEr
     let fast =
         (scale_x - isx as f64).abs() < f64::EPSILON && (scale_y - isy as f64).abs() < f64::EPSILON;
     let mut out = vec![0u8; dw * dh * 3];
-    if fast {
-        let area = isx * isy;
-        let inv = 1.0f32 / area as f32;
-        for dy in 0..dh {
-            for dx in 0..dw {
-                for c in 0..3 {
-                    let mut sum = 0u32;
-                    for y in dy * isy..(dy + 1) * isy {
-                        let row = &src.data[y * sw * 3..];
-                        for x in dx * isx..(dx + 1) * isx {
-                            sum += u32::from(row[x * 3 + c]);
-                        }
-                    }
-                    out[(dy * dw + dx) * 3 + c] = if area == 4 && isx == 2 {
-                        // OpenCV switches to its bit-exact INTER_LINEAR here,
-                        // which rounds the 2×2 mean half up.
-                        ((sum + 2) >> 2) as u8
-                    } else {
-                        (sum as f32 * inv).round_ties_even().clamp(0.0, 255.0) as u8
-                    };
-                }
-            }
-        }
+    if fast && (isx, isy) == (2, 2) {
+        halve(&src.data, sw, dw, &mut out);
+    } else if fast {
+        integer_factor(&src.data, sw, (dw, dh), (isx, isy), &mut out);
     } else {
         let xtab = area_tab(sw, dw, scale_x);
         let ytab = area_tab(sh, dh, scale_y);
@@ -215,4 +196,78 @@ pub fn resize_area(src: &Rgb8Image, w: u32, h: u32) -> Result<Rgb8Image, PhotoEr
         height: h,
         data: out,
     })
+}
+
+/// An exact integer shrink by `isx × isy`: each pixel the mean of its
+/// block, rounded half to even as OpenCV's area path does, except the
+/// 2 × 2 mean, where OpenCV switches to its bit-exact INTER_LINEAR, which
+/// rounds half up.
+fn integer_factor(
+    src: &[u8],
+    sw: usize,
+    (dw, dh): (usize, usize),
+    (isx, isy): (usize, usize),
+    out: &mut [u8],
+) {
+    let area = isx * isy;
+    let inv = 1.0f32 / area as f32;
+    for dy in 0..dh {
+        for dx in 0..dw {
+            for c in 0..3 {
+                let mut sum = 0u32;
+                for y in dy * isy..(dy + 1) * isy {
+                    let row = &src[y * sw * 3..];
+                    for x in dx * isx..(dx + 1) * isx {
+                        sum += u32::from(row[x * 3 + c]);
+                    }
+                }
+                out[(dy * dw + dx) * 3 + c] = if area == 4 && isx == 2 {
+                    ((sum + 2) >> 2) as u8
+                } else {
+                    (sum as f32 * inv).round_ties_even().clamp(0.0, 255.0) as u8
+                };
+            }
+        }
+    }
+}
+
+/// [`integer_factor`] for 2 × 2, a row pair at a time: the same result in
+/// a fraction of the time. MIA's 512 px photos halve to the dataset site's
+/// gallery thumbnails, which a million pairs notice.
+fn halve(src: &[u8], sw: usize, dw: usize, out: &mut [u8]) {
+    let stride = sw * 3;
+    for (y, o) in out.chunks_exact_mut(dw * 3).enumerate() {
+        let a = &src[2 * y * stride..][..stride];
+        let b = &src[(2 * y + 1) * stride..][..stride];
+        for (x, o) in o.chunks_exact_mut(3).enumerate() {
+            let (p, q) = (&a[x * 6..x * 6 + 6], &b[x * 6..x * 6 + 6]);
+            for c in 0..3 {
+                let sum =
+                    u16::from(p[c]) + u16::from(p[c + 3]) + u16::from(q[c]) + u16::from(q[c + 3]);
+                o[c] = ((sum + 2) >> 2) as u8;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn halving_row_pairs_equals_the_block_mean() {
+        let (sw, sh) = (64, 48);
+        let mut x: u32 = 7;
+        let data: Vec<u8> = (0..sw * sh * 3)
+            .map(|_| {
+                x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                (x >> 24) as u8
+            })
+            .collect();
+        let (dw, dh) = (sw / 2, sh / 2);
+        let (mut fast, mut reference) = (vec![0u8; dw * dh * 3], vec![0u8; dw * dh * 3]);
+        halve(&data, sw, dw, &mut fast);
+        integer_factor(&data, sw, (dw, dh), (2, 2), &mut reference);
+        assert_eq!(fast, reference);
+    }
 }

@@ -18,8 +18,8 @@
 //! - [`publish`]: a run into an output directory, place by place: which
 //!   directory is the site's, which places are unchanged since the last
 //!   run, which pictures to remake, which pages to rewrite, what to sweep;
-//!   [`publish::PlacePlan`], a place's files, [`publish::SitePages`], the
-//!   site-wide ones, and [`publish::SitePlan`], all of them at once;
+//!   [`publish::PlacePlan`], a place's files, and [`publish::SitePages`],
+//!   the site-wide ones;
 //! - [`images`]: thumbnails (JPEG decode, area-average downscale with
 //!   [`mapit_photo::resample`], JPEG encode) and mask pictures in the one
 //!   palette ([`mapit_core::BevClass::color`]), as RGBA or palette PNGs;

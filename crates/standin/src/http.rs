@@ -74,7 +74,7 @@ impl Response {
     }
 }
 
-pub(crate) fn reason(status: u16) -> &'static str {
+fn reason(status: u16) -> &'static str {
     match status {
         200 => "OK",
         206 => "Partial Content",
@@ -181,7 +181,7 @@ pub(crate) fn read_request(reader: &mut impl BufRead) -> Option<Request> {
 /// *`), so the stand-in does too: the browser app is tested against it from
 /// another origin, as it runs in production. Hugging Face also exposes the
 /// range headers, which a page needs to read a file piece by piece.
-pub(crate) const CORS: &str = "Access-Control-Allow-Origin: *\r\n\
+const CORS: &str = "Access-Control-Allow-Origin: *\r\n\
     Access-Control-Expose-Headers: Content-Range, Accept-Ranges, Content-Length\r\n";
 
 pub(crate) fn write_preflight(out: &mut impl Write, close: bool) -> bool {

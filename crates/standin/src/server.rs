@@ -2,12 +2,12 @@
 //! slots, Mapillary windows: `admission`), asks `routes` for the answer,
 //! counts it per service and applies the next queued fault.
 
-use std::io::{BufReader, Write};
+use std::io::BufReader;
 use std::net::TcpStream;
 use std::time::Duration;
 
 use crate::fault::Fault;
-use crate::http::{self, read_request, write_preflight, write_response, Response, CORS};
+use crate::http::{read_request, write_preflight, write_response, Response};
 use crate::service::Service;
 use crate::state::State;
 use crate::{admission, routes};
@@ -118,18 +118,12 @@ pub(crate) fn serve_connection(stream: TcpStream, state: &State) {
             ),
             Some(Fault::Truncated) => {
                 // Promise at least one byte more than is sent, so even an
-                // empty answer arrives truncated.
-                let declared = response.body.len().max(1);
-                let head = format!(
-                    "HTTP/1.1 {} {}\r\nContent-Type: {}\r\nContent-Length: {}\r\n{CORS}Connection: close\r\n\r\n",
-                    response.status,
-                    http::reason(response.status),
-                    response.content_type,
-                    declared
-                );
-                let _ = out.write_all(head.as_bytes());
-                let _ = out.write_all(&response.body[..response.body.len() / 2]);
-                let _ = out.flush();
+                // empty answer arrives truncated; the answer's own headers
+                // are left out.
+                response.head_length = Some(response.body.len().max(1) as u64);
+                response.body.truncate(response.body.len() / 2);
+                response.headers.clear();
+                write_response(&mut out, &response, true);
                 false
             }
         };

@@ -81,10 +81,7 @@ impl StandIn {
 
     /// Answers the next `times` requests to `service` with `fault`.
     pub fn inject(&self, service: Service, fault: Fault, times: usize) {
-        let mut f = self.state.faults.lock().expect("fault queue");
-        f.entry(service)
-            .or_default()
-            .extend(std::iter::repeat_n(fault, times));
+        self.state.inject(service, fault, times);
     }
 
     /// Makes the CDN answer 404 for `id`'s photo from now on, as for an

@@ -27,3 +27,15 @@ pub(crate) struct State {
     /// The Hugging Face CDN's base URL (another port: another origin).
     pub(crate) hf_cdn_base: String,
 }
+
+impl State {
+    /// Answers the next `times` requests to `service` with `fault`.
+    pub(crate) fn inject(&self, service: Service, fault: Fault, times: usize) {
+        self.faults
+            .lock()
+            .expect("faults")
+            .entry(service)
+            .or_default()
+            .extend(std::iter::repeat_n(fault, times));
+    }
+}

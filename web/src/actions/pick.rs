@@ -11,10 +11,10 @@ use mapit_osm::LatLon;
 
 use super::mask::render_mask;
 use super::own;
-use super::show::{fetch_area, free_pose, leave_own, show_photo};
+use super::show::{draw_camera, fetch_area, free_pose, leave_own, show_photo};
 use crate::app::{cfg, with, Ui, START};
 use crate::photo;
-use crate::{map, net, services};
+use crate::{net, services};
 
 /// A click this close to a sample photo picks it.
 const SAMPLE_PICK_M: f64 = 60.0;
@@ -211,13 +211,6 @@ pub(crate) fn set_heading(ui: Ui, heading: f64) {
     ui.pose.set(Some((lat, lon, heading)));
     ui.view.update(|v| v.at = Some((lat, lon, heading)));
     ui.update_url();
-    with(|h| {
-        if let Some(m) = &h.map {
-            m.set_data(
-                "camera",
-                &map::camera_geojson(lat, lon, heading, fov.unwrap_or(0.0)),
-            );
-        }
-    });
+    draw_camera(lat, lon, heading, fov);
     render_mask(ui);
 }

@@ -143,7 +143,7 @@ pub(crate) fn load_file(ui: Ui, file: web_sys::File) {
         total: Some(file.size() as u64),
     });
     leptos::task::spawn_local(async move {
-        match model::read_file(&file).await {
+        match model::read_array(&file).await {
             Ok(b) => {
                 with(|h| h.weights_source = Some(WeightsSource::File(file.clone())));
                 use_weights(ui, b, &file.name(), "from a local file").await
@@ -167,7 +167,7 @@ pub(crate) fn load_weights(ui: Ui, url: String) {
 }
 
 /// Weights the page already has (a local file).
-pub(crate) async fn use_weights(ui: Ui, bytes: Vec<u8>, source: &str, origin: &str) {
+pub(crate) async fn use_weights(ui: Ui, bytes: js_sys::Uint8Array, source: &str, origin: &str) {
     model::cancel_loading();
     start_mapper(ui, Source::Bytes(bytes), source, Some(origin)).await;
 }

@@ -250,6 +250,17 @@ pub(crate) fn free_pose(ui: Ui, lat: f64, lon: f64, heading: f64, fov: Option<f6
         v.fov = fov;
     });
     ui.update_url();
+    draw_camera(lat, lon, heading, fov);
+    if in_sample {
+        render_mask(ui);
+    } else {
+        leptos::task::spawn_local(fetch_area(ui, generation, lat, lon));
+    }
+}
+
+/// The camera on the map at a pose: its wedge `fov` wide, or only its
+/// heading without one.
+pub(crate) fn draw_camera(lat: f64, lon: f64, heading: f64, fov: Option<f64>) {
     with(|h| {
         if let Some(m) = &h.map {
             m.set_data(
@@ -258,9 +269,4 @@ pub(crate) fn free_pose(ui: Ui, lat: f64, lon: f64, heading: f64, fov: Option<f6
             );
         }
     });
-    if in_sample {
-        render_mask(ui);
-    } else {
-        leptos::task::spawn_local(fetch_area(ui, generation, lat, lon));
-    }
 }

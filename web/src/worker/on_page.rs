@@ -29,8 +29,8 @@ type Waiter = Box<dyn FnOnce(Result<FromWorker, String>)>;
 
 /// Where the worker gets Mapper's weights.
 pub enum Source {
-    /// Bytes the page has (a local file).
-    Bytes(Vec<u8>),
+    /// Bytes the page has (a local file), moved to the worker.
+    Bytes(Uint8Array),
     /// A URL the worker downloads (or finds in the Cache API).
     Url(String),
 }
@@ -185,7 +185,7 @@ impl Mapper {
         }
         let load = ToWorker::Load {
             weights: match weights {
-                Source::Bytes(b) => WeightsFrom::Bytes(Moved(Uint8Array::from(b.as_slice()))),
+                Source::Bytes(b) => WeightsFrom::Bytes(Moved(b)),
                 Source::Url(u) => WeightsFrom::Url(u),
             },
             source: source.to_string(),

@@ -2,7 +2,6 @@
 
 use std::io;
 use std::path::Path;
-use std::time::SystemTime;
 
 use mapit_site::publish::{Disk, Entry, Stamp};
 
@@ -43,10 +42,6 @@ impl Disk for LocalDisk {
 
     fn remove_dir(&self, path: &Path) -> io::Result<()> {
         std::fs::remove_dir(path)
-    }
-
-    fn modified(&self, path: &Path) -> Option<SystemTime> {
-        std::fs::metadata(path).and_then(|m| m.modified()).ok()
     }
 
     fn stamp(&self, path: &Path) -> Option<Stamp> {

@@ -84,9 +84,9 @@ impl DumpBuilder {
 
     /// The file: pretty-printed JSON with a final newline.
     pub fn to_bytes(&self) -> Vec<u8> {
-        let root = Value::Object(self.sequences.clone());
-        // A `Value` always serialises (its keys are strings).
-        let mut bytes = serde_json::to_vec_pretty(&root).unwrap_or_else(|_| b"null".to_vec());
+        // A map of `Value`s always serialises (its keys are strings).
+        let mut bytes =
+            serde_json::to_vec_pretty(&self.sequences).unwrap_or_else(|_| b"null".to_vec());
         bytes.push(b'\n');
         bytes
     }

@@ -98,9 +98,13 @@ impl ClientOptions {
             windows: l
                 .windows_s
                 .iter()
+                // Too long for a `Duration`: the longest (every window is
+                // cut to that when it closes, `Windows::close`).
                 .map(|(s, w)| {
-                    let w = Duration::try_from_secs_f64(*w).unwrap_or(LONGEST_WINDOW);
-                    (*s, w.min(LONGEST_WINDOW))
+                    (
+                        *s,
+                        Duration::try_from_secs_f64(*w).unwrap_or(LONGEST_WINDOW),
+                    )
                 })
                 .collect(),
             slot_status: [(Service::Overpass, format!("{overpass}/status"))].into(),

@@ -14,7 +14,6 @@ use std::task::{Context, Poll, Waker};
 use ::wgpu::util::DeviceExt;
 
 use super::error::{from_wgpu, GpuError};
-use crate::spec::Role;
 
 /// Invocations per workgroup of every kernel (WebGPU's default maximum).
 pub(crate) const WORKGROUP: u32 = 256;
@@ -254,16 +253,10 @@ impl Gpu {
                 .contains(::wgpu::Features::SHADER_F16)
     }
 
-    /// A weight tensor of `role`: a matrix ([`Role::is_matrix`], the
-    /// product's B operand) in the precision [`GpuOptions::weights`] asks
-    /// for where the device allows it, anything else in f32.
-    pub(crate) fn upload_weight(
-        &self,
-        what: &str,
-        role: Role,
-        data: &[f32],
-    ) -> Result<Matrix, GpuError> {
-        let halves: Option<Vec<u16>> = if !role.is_matrix() || !self.f16_weights() {
+    /// A weight matrix (the product's B operand) in the precision
+    /// [`GpuOptions::weights`] asks for, where the device allows it.
+    pub(crate) fn upload_matrix(&self, what: &str, data: &[f32]) -> Result<Matrix, GpuError> {
+        let halves: Option<Vec<u16>> = if !self.f16_weights() {
             None
         } else if self.options.weights == WeightPrecision::F16 {
             Some(data.iter().map(|&v| crate::dtype::f32_to_f16(v)).collect())

@@ -5,7 +5,6 @@
 use super::context::{Gpu, Matrix};
 use super::error::GpuError;
 use crate::decoder::ConvSpec;
-use crate::spec::Role;
 
 type Buffer = ::wgpu::Buffer;
 
@@ -24,7 +23,7 @@ pub(crate) struct GpuConv {
 
 impl GpuConv {
     /// Repacks and uploads (BatchNorm is already folded into `spec`); the
-    /// weights are kept as a [`Role::Conv`] matrix.
+    /// weights are kept as a weight matrix.
     pub(crate) fn upload(gpu: &Gpu, spec: &ConvSpec, what: &str) -> Result<Self, GpuError> {
         let (cout, cin, k) = (spec.cout, spec.cin, spec.k);
         if spec.weight.len() != cout * cin * k * k {
@@ -33,15 +32,7 @@ impl GpuConv {
                 spec.weight.len()
             )));
         }
-        let kk = k * k * cin;
-        let mut packed = vec![0.0f32; cout * kk];
-        for o in 0..cout {
-            for c in 0..cin {
-                for t in 0..k * k {
-                    packed[o * kk + t * cin + c] = spec.weight[(o * cin + c) * k * k + t];
-                }
-            }
-        }
+        let packed = crate::ops::conv::taps_by_channel(&spec.weight, cout, cin, k);
         let bias = match &spec.bias {
             Some(b) if b.len() == cout => Some(gpu.upload(what, b)?),
             Some(b) => {
@@ -53,7 +44,7 @@ impl GpuConv {
             None => None,
         };
         Ok(Self {
-            weight: gpu.upload_weight(what, Role::Conv, &packed)?,
+            weight: gpu.upload_matrix(what, &packed)?,
             bias,
             cout,
             cin,
@@ -70,16 +61,11 @@ impl GpuConv {
 
     /// Output size for an `h × w` input.
     pub(crate) fn out_size(&self, h: usize, w: usize) -> Result<(usize, usize), GpuError> {
-        let (hp, wp) = (h + 2 * self.pad, w + 2 * self.pad);
-        if hp < self.k || wp < self.k || self.stride == 0 {
-            return Err(GpuError::Shape(format!(
+        crate::ops::conv::out_size(h, w, self.k, self.stride, self.pad).ok_or_else(|| {
+            GpuError::Shape(format!(
                 "{h}×{w} map is smaller than the {k}×{k} kernel",
                 k = self.k
-            )));
-        }
-        Ok((
-            (hp - self.k) / self.stride + 1,
-            (wp - self.k) / self.stride + 1,
-        ))
+            ))
+        })
     }
 }

@@ -4,7 +4,7 @@
 //! input that does not fit a (browser) device fails with the limit's name
 //! instead of a validation error deep inside wgpu.
 
-use crate::cpu::ForwardError;
+use crate::input::ForwardError;
 
 /// Why the GPU backend could not be built or could not run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -11,7 +11,6 @@ use super::operand::{ALoad, Epilogue, View};
 use super::pipelines::Pipelines;
 use super::recorder::{attention_rows, GemmDims, Recorder};
 use crate::decoder::ConvSpec;
-use crate::spec::Role;
 
 /// The backend's kernels, run one by one on host slices.
 #[derive(Debug)]
@@ -73,7 +72,7 @@ impl Kernels {
             check("bias", b.len(), n)?;
         }
         self.run(|g, rec| {
-            let (ab, wb) = (g.upload("a", a)?, g.upload_weight("w", Role::Matrix, w)?);
+            let (ab, wb) = (g.upload("a", a)?, g.upload_matrix("w", w)?);
             let bb = bias.map(|b| g.upload("bias", b)).transpose()?;
             let c = g.storage("c", m * n)?;
             let epi = Epilogue::plain().bias(bb.as_ref());
@@ -258,7 +257,7 @@ impl Kernels {
         self.run(|g, rec| {
             let (ib, wb, bb) = (
                 g.upload("image", image)?,
-                g.upload_weight("w", Role::Matrix, weight)?,
+                g.upload_matrix("w", weight)?,
                 g.upload("b", bias)?,
             );
             let y = g.storage("y", hp * wp * n)?;

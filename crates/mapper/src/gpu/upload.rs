@@ -1,15 +1,13 @@
 //! The model's weights on the device, uploaded by walking the
 //! [`ModelSpec`](crate::spec::ModelSpec) of the weights: every tensor is
-//! fetched with its shape checked, every matrix is kept in the precision its
-//! [`Role`](crate::spec::Role) and [`GpuOptions::weights`] allow, and the
-//! matrices are counted against the spec's list of them.
+//! fetched with its shape checked, every matrix is kept in the precision
+//! [`GpuOptions::weights`] allows, and the matrices are counted against the
+//! spec's list of them ([`Role::is_matrix`](crate::spec::Role::is_matrix)).
 //!
 //! BatchNorm is folded exactly as the CPU backend folds it
 //! ([`DecoderSpec`]), so both start from the same numbers.
 //!
 //! [`GpuOptions::weights`]: super::GpuOptions::weights
-
-use std::collections::HashMap;
 
 use super::context::{Gpu, Matrix};
 use super::conv::GpuConv;
@@ -90,7 +88,11 @@ impl DeviceWeights {
         let mut up = Uploader {
             gpu,
             weights,
-            kept: HashMap::new(),
+            storage: WeightStorage {
+                matrices: 0,
+                f16_matrices: 0,
+                bytes: 0,
+            },
         };
         let enc = &spec.encoder;
         let blocks = enc
@@ -131,8 +133,8 @@ impl DeviceWeights {
 struct Uploader<'a> {
     gpu: &'a Gpu,
     weights: &'a Weights,
-    /// Each matrix uploaded, by its name in the spec: f16 or not, and bytes.
-    kept: HashMap<&'a str, (bool, u64)>,
+    /// The matrices uploaded so far.
+    storage: WeightStorage,
 }
 
 impl<'a> Uploader<'a> {
@@ -148,28 +150,26 @@ impl<'a> Uploader<'a> {
         self.gpu.upload(&t.name, self.data(t)?)
     }
 
-    /// `data` as the matrix `t` (its own values, or a repacking of them),
-    /// kept as its role says.
-    fn matrix(&mut self, t: &'a TensorSpec, data: &[f32]) -> Result<Matrix, GpuError> {
-        let m = self.gpu.upload_weight(&t.name, t.role, data)?;
-        self.keep(t, &m);
-        Ok(m)
+    /// Counts an uploaded matrix.
+    fn keep(&mut self, m: &Matrix) {
+        self.storage.matrices += 1;
+        self.storage.f16_matrices += usize::from(m.half);
+        self.storage.bytes += m.buf.size();
     }
 
-    fn keep(&mut self, t: &'a TensorSpec, m: &Matrix) {
-        self.kept.insert(&t.name, (m.half, m.buf.size()));
-    }
-
-    fn linear(&mut self, t: &'a LinearTensors) -> Result<Linear, GpuError> {
-        let w = self.data(&t.weight)?;
-        Ok((self.matrix(&t.weight, w)?, self.vector(&t.bias)?))
+    fn linear(&mut self, t: &LinearTensors) -> Result<Linear, GpuError> {
+        let m = self
+            .gpu
+            .upload_matrix(&t.weight.name, self.data(&t.weight)?)?;
+        self.keep(&m);
+        Ok((m, self.vector(&t.bias)?))
     }
 
     fn norm(&self, t: &NormTensors) -> Result<Norm, GpuError> {
         Ok((self.vector(&t.weight)?, self.vector(&t.bias)?))
     }
 
-    fn block(&mut self, t: &'a BlockTensors) -> Result<Block, GpuError> {
+    fn block(&mut self, t: &BlockTensors) -> Result<Block, GpuError> {
         Ok(Block {
             norm1: self.norm(&t.norm1)?,
             qkv: self.linear(&t.qkv)?,
@@ -183,17 +183,13 @@ impl<'a> Uploader<'a> {
     }
 
     /// The convolution `t`, as `folded` from its tensors.
-    fn conv(&mut self, t: &'a ConvTensors, folded: &ConvSpec) -> Result<GpuConv, GpuError> {
+    fn conv(&mut self, t: &ConvTensors, folded: &ConvSpec) -> Result<GpuConv, GpuError> {
         let c = GpuConv::upload(self.gpu, folded, &t.weight.name)?;
-        self.keep(&t.weight, c.weight());
+        self.keep(c.weight());
         Ok(c)
     }
 
-    fn res_block(
-        &mut self,
-        t: &'a ResBlockTensors,
-        folded: &BlockSpec,
-    ) -> Result<ResBlock, GpuError> {
+    fn res_block(&mut self, t: &ResBlockTensors, folded: &BlockSpec) -> Result<ResBlock, GpuError> {
         let downsample = match (&t.downsample, &folded.downsample) {
             (Some(t), Some(f)) => Some(self.conv(t, f)?),
             (None, None) => None,
@@ -206,29 +202,16 @@ impl<'a> Uploader<'a> {
         })
     }
 
-    /// The storage of every matrix the spec lists, each uploaded once.
+    /// The storage of the matrices uploaded, which must be as many as the
+    /// spec lists.
     fn storage(&self) -> Result<WeightStorage, GpuError> {
-        let mut s = WeightStorage {
-            matrices: 0,
-            f16_matrices: 0,
-            bytes: 0,
-        };
-        for t in self.weights.spec().matrices() {
-            let &(half, bytes) = self
-                .kept
-                .get(t.name.as_str())
-                .ok_or_else(|| GpuError::Shape(format!("{} was not uploaded", t.name)))?;
-            s.matrices += 1;
-            s.f16_matrices += usize::from(half);
-            s.bytes += bytes;
-        }
-        if s.matrices != self.kept.len() {
+        let listed = self.weights.spec().matrices().count();
+        if self.storage.matrices != listed {
             return Err(GpuError::Shape(format!(
-                "{} matrices uploaded, the spec lists {}",
-                self.kept.len(),
-                s.matrices
+                "{} matrices uploaded, the spec lists {listed}",
+                self.storage.matrices
             )));
         }
-        Ok(s)
+        Ok(self.storage)
     }
 }

@@ -308,24 +308,16 @@ pub fn sigmoid(x: f32) -> f32 {
 
 /// Numerically stable softmax of a slice, in place.
 pub fn softmax_inplace(xs: &mut [f32]) {
-    let inv = softmax_unnormalized(xs);
     super::simd::dispatch(
         #[inline(always)]
-        || xs.iter_mut().for_each(|v| *v *= inv),
+        || {
+            let inv = exp_shifted(xs);
+            xs.iter_mut().for_each(|v| *v *= inv);
+        },
     );
 }
 
-/// The first half of [`softmax_inplace`]: replaces each `x` by
-/// `e^(x − max)` and returns `1 / Σ`, so that a caller that multiplies the
-/// row by a matrix next (attention) can scale the few products instead of
-/// the whole row.
-pub fn softmax_unnormalized(xs: &mut [f32]) -> f32 {
-    super::simd::dispatch(
-        #[inline(always)]
-        || exp_shifted(xs),
-    )
-}
-
+/// Replaces each `x` by `e^(x − max)` and returns `1 / Σ`.
 #[inline(always)]
 fn exp_shifted(xs: &mut [f32]) -> f32 {
     // Sixteen independent lanes (one AVX-512 register): a single running

@@ -11,7 +11,7 @@ const LINE: usize = 16;
 
 /// A zero-initialised `f32` buffer of fixed length whose first element is
 /// 64-byte aligned.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Default)]
 pub struct AlignedVec {
     buf: Vec<f32>,
     off: usize,
@@ -50,6 +50,16 @@ impl AlignedVec {
     }
 }
 
+/// Not derived: a copy of `buf` lies wherever the allocator puts it, so the
+/// copy's first element is found again rather than at the same `off`.
+impl Clone for AlignedVec {
+    fn clone(&self) -> Self {
+        let mut v = Self::zeroed(self.len);
+        v.as_mut_slice().copy_from_slice(self.as_slice());
+        v
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -64,6 +74,27 @@ mod tests {
             let g = v.grow(len + 100);
             assert_eq!(g.len(), len + 100);
             assert_eq!(g.as_ptr() as usize % 64, 0);
+        }
+    }
+
+    #[test]
+    fn a_clone_is_aligned_and_equal() {
+        // Many live buffers, so that some copies land off the line the
+        // original's offset was computed for.
+        let originals: Vec<AlignedVec> = (1..64)
+            .map(|len| {
+                let mut v = AlignedVec::zeroed(len);
+                v.as_mut_slice()
+                    .iter_mut()
+                    .enumerate()
+                    .for_each(|(i, x)| *x = i as f32);
+                v
+            })
+            .collect();
+        let copies: Vec<AlignedVec> = originals.iter().map(Clone::clone).collect();
+        for (o, c) in originals.iter().zip(&copies) {
+            assert_eq!(c.as_slice(), o.as_slice());
+            assert_eq!(c.as_slice().as_ptr() as usize % 64, 0);
         }
     }
 }

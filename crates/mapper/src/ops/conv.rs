@@ -35,12 +35,7 @@ impl Conv2d {
         bias: Option<Vec<f32>>,
     ) -> Self {
         assert_eq!(weight.len(), cout * cin * k * k, "conv weight size");
-        let kk = k * k * cin;
-        let packed = PackedB::from_fn(kk, cout, |r, o| {
-            let (tap, c) = (r / cin, r % cin);
-            let (ky, kx) = (tap / k, tap % k);
-            weight[((o * cin + c) * k + ky) * k + kx]
-        });
+        let packed = PackedB::from_nk(&taps_by_channel(weight, cout, cin, k), cout, k * k * cin);
         Self {
             cin,
             cout,
@@ -61,8 +56,7 @@ impl Conv2d {
     pub fn forward(&self, x: &[f32], h: usize, w: usize) -> (Vec<f32>, usize, usize) {
         let (k, s, p, cin) = (self.k, self.stride, self.pad, self.cin);
         assert_eq!(x.len(), h * w * cin, "conv input size");
-        let oh = (h + 2 * p - k) / s + 1;
-        let ow = (w + 2 * p - k) / s + 1;
+        let (oh, ow) = out_size(h, w, k, s, p).expect("conv input smaller than the kernel");
         let mut out = vec![0.0f32; oh * ow * self.cout];
         let kk = k * k * cin;
         if k == 1 && s == 1 && p == 0 {
@@ -101,6 +95,36 @@ impl Conv2d {
         );
         (out, oh, ow)
     }
+}
+
+/// A PyTorch `(cout, cin, k, k)` weight reordered to `(cout, k·k·cin)` with
+/// columns in (ky, kx, c) order: the right operand of the implicit-im2col
+/// product, as [`Fields`] gathers the input. Both backends pack it.
+pub(crate) fn taps_by_channel(weight: &[f32], cout: usize, cin: usize, k: usize) -> Vec<f32> {
+    let (taps, kk) = (k * k, k * k * cin);
+    let mut rows = vec![0.0f32; cout * kk];
+    for o in 0..cout {
+        for c in 0..cin {
+            for t in 0..taps {
+                rows[o * kk + t * cin + c] = weight[(o * cin + c) * taps + t];
+            }
+        }
+    }
+    rows
+}
+
+/// The output size of a `k × k` convolution with `stride` and zero `pad`
+/// on an `h × w` map; `None` where the padded map is smaller than the
+/// kernel or the stride is 0.
+pub(crate) fn out_size(
+    h: usize,
+    w: usize,
+    k: usize,
+    stride: usize,
+    pad: usize,
+) -> Option<(usize, usize)> {
+    let side = |n: usize| Some((n + 2 * pad).checked_sub(k)?.checked_div(stride)? + 1);
+    Some((side(h)?, side(w)?))
 }
 
 /// The receptive fields of a convolution's output pixels, as the rows of

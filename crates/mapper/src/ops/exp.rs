@@ -81,3 +81,53 @@ pub(crate) fn exp_nonpositive(x: f32) -> f32 {
 pub(crate) fn exp_nonpositive_lanes<const L: usize>(x: &mut [f32; L]) {
     *x = exp_nonpositive_many(*x);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::lanes::{Lanes, Vector};
+    use super::super::simd::dispatch;
+    use super::*;
+
+    /// [`exp_nonpositive_many`] of `x` as `K` vectors of `N` lanes.
+    #[inline(always)]
+    fn vector_exp<const N: usize, const K: usize>(x: &[f32]) -> Vec<f32> {
+        let v: [Vector<N>; K] = std::array::from_fn(|i| Vector::load(&x[i * N..]));
+        let mut out = vec![0.0f32; N * K];
+        for (i, e) in exp_nonpositive_many(v).into_iter().enumerate() {
+            e.store_prefix(N, &mut out[i * N..]);
+        }
+        out
+    }
+
+    #[test]
+    fn every_lane_type_is_the_scalar_exp_bit_for_bit() {
+        // 0 down past the floor, and the values at its edge.
+        let mut xs: Vec<f32> = (0..48 * 400).map(|i| i as f32 * -0.012_3).collect();
+        let below = f32::from_bits(FLOOR.to_bits() + 1);
+        xs[..6].copy_from_slice(&[FLOOR, below, -0.0, f32::NAN, f32::NEG_INFINITY, -1e-30]);
+        for c in xs.chunks_exact(48) {
+            let want: Vec<u32> = c.iter().map(|&x| exp_nonpositive(x).to_bits()).collect();
+            for (name, got) in [
+                ("16 × 3", vector_exp::<16, 3>(c)),
+                ("8 × 6", vector_exp::<8, 6>(c)),
+                (
+                    "16 × 3 dispatched",
+                    dispatch(
+                        #[inline(always)]
+                        || vector_exp::<16, 3>(c),
+                    ),
+                ),
+                (
+                    "8 × 6 dispatched",
+                    dispatch(
+                        #[inline(always)]
+                        || vector_exp::<8, 6>(c),
+                    ),
+                ),
+            ] {
+                let got: Vec<u32> = got.iter().map(|v| v.to_bits()).collect();
+                assert_eq!(got, want, "{name} from {}", c[0]);
+            }
+        }
+    }
+}

@@ -15,7 +15,7 @@
 
 use super::aligned::AlignedVec;
 pub use super::pack::{pack_a_rows, MatRef, RowSource};
-use super::pack::{pack_rows, transpose, zeros, KT};
+use super::pack::{pack_panels, pack_rows};
 use super::par;
 use super::simd::{isa, with_scratch, Isa, Slot};
 use super::tile::{tile, CTile, Store};
@@ -71,10 +71,7 @@ impl PackedB {
     /// whole runs of [`NR`] values are copied, nothing is transposed.
     pub fn from_rows(b: MatRef<'_>, n: usize) -> Self {
         let k = b.m;
-        assert!(
-            k == 0 || b.data.len() >= (k - 1) * b.stride + n,
-            "B too small"
-        );
+        b.assert_holds(n, "B");
         let panels = n.div_ceil(NR);
         let mut buf = AlignedVec::zeroed(panels * k * NR);
         let data = buf.as_mut_slice();
@@ -110,30 +107,10 @@ impl PackedB {
     /// each row of `a` once (attention's `Qᵀ`, with the query scale).
     pub fn from_transposed(a: MatRef<'_>, k: usize, scale: f32) -> Self {
         let n = a.m;
-        assert!(
-            n == 0 || a.data.len() >= (n - 1) * a.stride + k,
-            "A too small"
-        );
-        let panels = n.div_ceil(NR);
-        let mut buf = AlignedVec::zeroed(panels * k * NR);
-        for (p, panel) in buf
-            .as_mut_slice()
-            .chunks_exact_mut((k * NR).max(1))
-            .take(panels)
-            .enumerate()
-        {
-            let cols = NR.min(n - p * NR);
-            for k0 in (0..k).step_by(KT) {
-                let kt = KT.min(k - k0);
-                let mut segs = [zeros(kt); NR];
-                for (j, seg) in segs.iter_mut().enumerate().take(cols) {
-                    let at = (p * NR + j) * a.stride + k0;
-                    *seg = &a.data[at..at + kt];
-                }
-                transpose(&segs, kt, scale, &mut panel[k0 * NR..(k0 + kt) * NR]);
-            }
-        }
-        Self { k, n, data: buf }
+        a.assert_holds(k, "A");
+        let mut data = AlignedVec::zeroed(n.div_ceil(NR) * k * NR);
+        pack_panels::<NR>(&a, 0, n, k, scale, data.as_mut_slice());
+        Self { k, n, data }
     }
 
     /// Inner dimension.
@@ -158,10 +135,7 @@ pub enum Bias<'a> {
 
 fn check(a: MatRef<'_>, b: &PackedB, c: &[f32], ldc: usize) {
     check_out(a.m, b.n, c, ldc);
-    assert!(
-        a.m == 0 || a.data.len() >= (a.m - 1) * a.stride + b.k,
-        "A too small"
-    );
+    a.assert_holds(b.k, "A");
 }
 
 fn check_out(m: usize, n: usize, c: &[f32], ldc: usize) {
@@ -169,29 +143,6 @@ fn check_out(m: usize, n: usize, c: &[f32], ldc: usize) {
         ldc >= n && c.len() >= m.saturating_sub(1) * ldc + n,
         "output too small"
     );
-}
-
-/// [`gemm`] on the calling thread only, for callers that already run in
-/// parallel.
-pub fn gemm_seq(a: MatRef<'_>, b: &PackedB, bias: Bias<'_>, c: &mut [f32], ldc: usize) {
-    check(a, b, c, ldc);
-    let (m, n) = (a.m, b.n);
-    if m == 0 || n == 0 {
-        return;
-    }
-    let isa = isa();
-    let c = &mut c[..(m - 1) * ldc + n];
-    for (chunk, cblock) in c.chunks_mut(MC_MAX * ldc).enumerate() {
-        let i0 = chunk * MC_MAX;
-        let rows = MC_MAX.min(m - i0);
-        let dest = Dest {
-            c: cblock,
-            ldc,
-            bias,
-            epilogue: Epilogue::None,
-        };
-        gemm_block(isa, &a, i0, rows, b, dest);
-    }
 }
 
 /// `C[i][j] = Σ_k A[i][k]·B[k][j] + bias[j]`, written into `c` with row
@@ -283,10 +234,11 @@ fn gemm_block(isa: Isa, a: &impl RowSource, i0: usize, rows: usize, b: &PackedB,
     });
 }
 
-/// [`gemm_seq`] with `A` (`m × b.k()`) already packed: row `i`, column `kk`
+/// [`gemm`] on the calling thread only (for callers that already run in
+/// parallel), with `A` (`m × b.k()`) already packed: row `i`, column `kk`
 /// at `(i / MR)·MR·k + kk·MR + i % MR`, the `ceil(m / MR)·MR − m` padding
-/// rows zero. For operands written straight into this layout (attention's
-/// probabilities) or reused across calls (attention's keys).
+/// rows zero. For operands written straight into this layout or reused
+/// across calls (attention's keys).
 pub fn gemm_packed_seq(
     apack: &[f32],
     m: usize,
@@ -359,10 +311,7 @@ fn gemm_packed_rows(
 ) {
     let (k, n) = (b.k, b.n);
     assert!(apack.len() >= m.div_ceil(MR) * MR * k, "packed A too small");
-    assert!(
-        ldc >= n && c.len() >= m.saturating_sub(1) * ldc + n,
-        "output too small"
-    );
+    check_out(m, n, c, ldc);
     if m == 0 || n == 0 {
         return;
     }
@@ -589,7 +538,7 @@ mod tests {
             let pb = PackedB::from_kn(&b[..k * n], k, n);
             let ldc = n + 5;
             let mut want = vec![-1.0f32; m * ldc];
-            gemm_seq(a_ref, &pb, Bias::None, &mut want, ldc);
+            gemm(a_ref, &pb, Bias::None, &mut want, ldc);
             let mut got = vec![-1.0f32; m * ldc];
             gemm_packed_seq(&pack_a_rows(a_ref, k), m, &pb, Bias::None, &mut got, ldc);
             assert_eq!(got, want, "({m},{k},{n})");

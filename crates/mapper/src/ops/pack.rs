@@ -33,6 +33,17 @@ pub struct MatRef<'a> {
     pub stride: usize,
 }
 
+impl MatRef<'_> {
+    /// Panics unless `data` holds `m` rows of `cols` values (`what` names
+    /// the operand in the message).
+    pub(crate) fn assert_holds(&self, cols: usize, what: &str) {
+        assert!(
+            self.m == 0 || self.data.len() >= (self.m - 1) * self.stride + cols,
+            "{what} too small"
+        );
+    }
+}
+
 impl RowSource for MatRef<'_> {
     fn rows(&self) -> usize {
         self.m
@@ -46,48 +57,52 @@ impl RowSource for MatRef<'_> {
 }
 
 /// Columns packed per step: a panel's step (`MR × KT`, 12 KB) stays in L1.
-pub(crate) const KT: usize = 256;
+const KT: usize = 256;
 /// The rows of a panel past the last row of `A`.
 static ZEROS: [f32; KT] = [0.0; KT];
 
 /// Packs rows `i0..i0 + rows` (`k` values each) of `a` into `apack`, as
 /// `ceil(rows / MR)` panels of `[k][MR]`, the padding rows zero.
 pub(crate) fn pack_rows(a: &impl RowSource, i0: usize, rows: usize, k: usize, apack: &mut [f32]) {
-    let mut tmp = [0.0f32; MR * KT];
-    for (rp, panel) in apack
-        .chunks_exact_mut((MR * k).max(1))
-        .take(rows.div_ceil(MR))
+    pack_panels::<MR>(a, i0, rows, k, 1.0, apack);
+}
+
+/// Packs `scale ·` rows `i0..i0 + rows` (`k` values each) of `a` into
+/// `out`, as `ceil(rows / R)` panels of `[k][R]`, the padding rows zero:
+/// `A` panels for `R = MR`, `B` panels from rows of `Bᵀ` for `R = NR`.
+pub(crate) fn pack_panels<const R: usize>(
+    a: &impl RowSource,
+    i0: usize,
+    rows: usize,
+    k: usize,
+    scale: f32,
+    out: &mut [f32],
+) {
+    let mut tmp = [[0.0f32; KT]; R];
+    for (rp, panel) in out
+        .chunks_exact_mut((R * k).max(1))
+        .take(rows.div_ceil(R))
         .enumerate()
     {
-        let valid = MR.min(rows - rp * MR);
+        let valid = R.min(rows - rp * R);
         for k0 in (0..k).step_by(KT) {
             let kt = KT.min(k - k0);
-            let mut segs = [zeros(kt); MR];
-            for (r, (seg, t)) in segs
-                .iter_mut()
-                .zip(tmp.chunks_exact_mut(KT))
-                .enumerate()
-                .take(valid)
-            {
-                *seg = a.segment(i0 + rp * MR + r, k0, &mut t[..kt]);
+            let mut segs = [zeros(kt); R];
+            for (r, (seg, t)) in segs.iter_mut().zip(tmp.iter_mut()).enumerate().take(valid) {
+                *seg = a.segment(i0 + rp * R + r, k0, &mut t[..kt]);
             }
-            transpose(&segs, kt, 1.0, &mut panel[k0 * MR..(k0 + kt) * MR]);
+            transpose(&segs, kt, scale, &mut panel[k0 * R..(k0 + kt) * R]);
         }
     }
 }
 
 /// `kt ≤ KT` zeros, for the rows of a panel past the last row.
-pub(crate) fn zeros(kt: usize) -> &'static [f32] {
+fn zeros(kt: usize) -> &'static [f32] {
     &ZEROS[..kt]
 }
 
 /// `dst[kk·R + r] = scale · segs[r][kk]` for `kk < kt`.
-pub(crate) fn transpose<const R: usize>(
-    segs: &[&[f32]; R],
-    kt: usize,
-    scale: f32,
-    dst: &mut [f32],
-) {
+fn transpose<const R: usize>(segs: &[&[f32]; R], kt: usize, scale: f32, dst: &mut [f32]) {
     let done = transpose_fours(segs, kt, scale, dst);
     for kk in done..kt {
         for (r, s) in segs.iter().enumerate() {
@@ -153,14 +168,9 @@ fn transpose_fours<const R: usize>(
 /// Packs the `a.m × k` matrix `a` for
 /// [`gemm_packed_seq`](super::matmul::gemm_packed_seq).
 pub fn pack_a_rows(a: MatRef<'_>, k: usize) -> Vec<f32> {
-    assert!(
-        a.m == 0 || a.data.len() >= (a.m - 1) * a.stride + k,
-        "A too small"
-    );
+    a.assert_holds(k, "A");
     let mut out = vec![0.0f32; a.m.div_ceil(MR) * MR * k];
-    if k > 0 {
-        pack_rows(&a, 0, a.m, k, &mut out);
-    }
+    pack_rows(&a, 0, a.m, k, &mut out);
     out
 }
 

@@ -8,8 +8,9 @@
 //! FMA on its own), so apart from the matrix kernel, which asks for FMAs
 //! explicitly, results do not depend on the copy chosen.
 
-/// The widest instruction set the hot loops may use on this CPU.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The widest instruction set the hot loops may use on this CPU. Wider
+/// sets compare greater; each includes what the narrower ones run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Isa {
     /// The compilation target's baseline.
     Portable,
@@ -41,7 +42,7 @@ pub fn isa() -> Isa {
             .as_deref()
             .and_then(Isa::from_name)
         {
-            Some(asked) if asked.rank() < widest.rank() => asked,
+            Some(asked) if asked < widest => asked,
             _ => widest,
         }
     })
@@ -82,17 +83,6 @@ impl Isa {
             #[cfg(target_arch = "x86_64")]
             "avx512" => Some(Isa::Avx512),
             _ => None,
-        }
-    }
-
-    /// Wider sets rank higher; each includes what the lower ones run.
-    fn rank(self) -> u8 {
-        match self {
-            Isa::Portable => 0,
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => 1,
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => 2,
         }
     }
 }

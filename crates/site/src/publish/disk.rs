@@ -42,12 +42,13 @@ pub trait Disk: Sync {
     fn remove_file(&self, path: &Path) -> io::Result<()>;
     /// Removes an empty directory.
     fn remove_dir(&self, path: &Path) -> io::Result<()>;
-    /// The modification time; `None` when the file is missing or the time
-    /// cannot be read.
-    fn modified(&self, path: &Path) -> Option<SystemTime>;
     /// The size and modification time of a file or folder, following
     /// symbolic links; `None` when it is missing or cannot be read.
     fn stamp(&self, path: &Path) -> Option<Stamp>;
+    /// The modification time of [`Disk::stamp`].
+    fn modified(&self, path: &Path) -> Option<SystemTime> {
+        self.stamp(path).map(|s| s.modified)
+    }
     /// Whether `path` is a directory, following symbolic links.
     fn is_dir(&self, path: &Path) -> bool;
     /// Whether `path` is a file, following symbolic links.

@@ -113,10 +113,6 @@ impl Disk for MemDisk {
             .ok_or_else(|| not_found(path))
     }
 
-    fn modified(&self, path: &Path) -> Option<SystemTime> {
-        self.0.lock().unwrap().files.get(path).map(|(_, t)| *t)
-    }
-
     fn stamp(&self, path: &Path) -> Option<Stamp> {
         let s = self.0.lock().unwrap();
         s.files.get(path).map(|(b, t)| Stamp {

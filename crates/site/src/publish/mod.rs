@@ -26,14 +26,11 @@
 //!    longer in the dataset with it), so the directory ends as a fresh run
 //!    would leave it.
 //!
-//! [`SitePlan`] is the whole site at once, for callers that hold every
-//! sample anyway.
-//!
 //! Modules, each using only those after it: `app` (what a run copies),
 //! `state` (what it records), `pictures` (what it makes), `output`
 //! (incremental writes and the sweep), `claim` (the marker and the owned
-//! folders), `plan` (the whole site), `site_pages` (the site-wide files),
-//! `place` (one place's files), `site_file`, `error`, `disk`.
+//! folders), `site_pages` (the site-wide files), `place` (one place's
+//! files), `site_file`, `error`, `disk`.
 
 mod app;
 mod claim;
@@ -42,7 +39,6 @@ mod error;
 mod output;
 mod pictures;
 mod place;
-mod plan;
 mod site_file;
 mod site_pages;
 mod state;
@@ -53,7 +49,6 @@ pub use error::PublishError;
 pub use output::Output;
 pub use pictures::{Masks, PictureSet, SampleSources};
 pub use place::{PlaceIndex, PlacePlan, PlanSample};
-pub use plan::SitePlan;
 pub use site_file::SiteFile;
 pub use site_pages::SitePages;
 pub use state::{Fingerprint, PlaceRecord, SiteState, STATE_FILE};

@@ -109,21 +109,10 @@ impl Output<'_> {
         Ok(Masks { mask, visibility })
     }
 
-    /// Makes `sample`'s pictures of a site that copies the dataset's
-    /// photos ([`PictureSet::Copies`]) from `sources`, where they are
-    /// missing or older than their sources (all of them with `overwrite`).
-    /// Returns whether it wrote any.
-    pub fn pictures(
-        &self,
-        sample: &Sample,
-        sources: &SampleSources,
-        overwrite: bool,
-    ) -> Result<bool, PublishError> {
-        self.pictures_of(sample, sources, PictureSet::Copies, None, overwrite)
-    }
-
-    /// [`Output::pictures`] for any [`PictureSet`]; `masks`, where the
-    /// caller has decoded them already, spare decoding them again.
+    /// Makes `sample`'s pictures of `set` from `sources`, where they are
+    /// missing or older than their sources (all of them with `overwrite`);
+    /// `masks`, where the caller has decoded them already, spare decoding
+    /// them again. Returns whether it wrote any.
     pub fn pictures_of(
         &self,
         sample: &Sample,
@@ -221,14 +210,8 @@ impl Output<'_> {
         Ok(true)
     }
 
-    /// Records `sample`'s pictures ([`PictureSet::Copies`]) as produced by
-    /// this run, so the sweep keeps them; only for samples that are on the
-    /// site.
-    pub fn expect_pictures(&self, sample: &Sample) {
-        self.expect_pictures_of(sample, PictureSet::Copies);
-    }
-
-    /// [`Output::expect_pictures`] for any [`PictureSet`].
+    /// Records `sample`'s pictures of `set` as produced by this run, so
+    /// the sweep keeps them; only for samples that are on the site.
     pub fn expect_pictures_of(&self, sample: &Sample, set: PictureSet) {
         for k in set.kinds(sample) {
             self.expect(image_path(&sample.place, &sample.view.id, k));
@@ -282,16 +265,24 @@ mod tests {
         let s = sample("1");
         let out = Output::claim(&disk, Path::new("/site")).unwrap();
         let at = |k| disk.modified(&Path::new("/site").join(image_path("p", "1", k)));
-        assert!(out.pictures(&s, &src, false).unwrap());
+        assert!(out
+            .pictures_of(&s, &src, PictureSet::Copies, None, false)
+            .unwrap());
         for k in PictureSet::Copies.kinds(&s) {
             assert!(at(k).is_some(), "{k:?}");
         }
         assert_eq!(at(ImageKind::Visibility), None);
-        assert!(!out.pictures(&s, &src, false).unwrap(), "all fresh");
+        assert!(
+            !out.pictures_of(&s, &src, PictureSet::Copies, None, false)
+                .unwrap(),
+            "all fresh"
+        );
         let (thumb, mask) = (at(ImageKind::Thumb), at(ImageKind::Mask));
         let bytes = disk.read(&src.mask.0).unwrap();
         disk.add(&src.mask.0, &bytes);
-        assert!(out.pictures(&s, &src, false).unwrap());
+        assert!(out
+            .pictures_of(&s, &src, PictureSet::Copies, None, false)
+            .unwrap());
         assert_eq!(
             at(ImageKind::Thumb),
             thumb,
@@ -299,7 +290,9 @@ mod tests {
         );
         assert!(at(ImageKind::Mask) > mask);
         let mask = at(ImageKind::Mask);
-        assert!(out.pictures(&s, &src, true).unwrap());
+        assert!(out
+            .pictures_of(&s, &src, PictureSet::Copies, None, true)
+            .unwrap());
         assert!(at(ImageKind::Thumb) > thumb && at(ImageKind::Mask) > mask);
     }
 
@@ -308,7 +301,9 @@ mod tests {
         let disk = MemDisk::default();
         let src = sources(&disk, "2", b"\xFF\xD8 not a JPEG");
         let out = Output::claim(&disk, Path::new("/site")).unwrap();
-        let e = out.pictures(&sample("2"), &src, false).unwrap_err();
+        let e = out
+            .pictures_of(&sample("2"), &src, PictureSet::Copies, None, false)
+            .unwrap_err();
         assert!(
             matches!(&e, PublishError::Photo { path, .. } if *path == src.image),
             "{e:?}"

@@ -147,11 +147,6 @@ impl<'a> PlacePlan<'a> {
         self.jobs - 1
     }
 
-    /// The place's name.
-    pub fn place(&self) -> &str {
-        &self.place
-    }
-
     /// What the site-wide pages need of the place.
     pub fn index(&self) -> PlaceIndex {
         PlaceIndex {
@@ -161,7 +156,12 @@ impl<'a> PlacePlan<'a> {
                 .iter()
                 .map(|g| (g.split.clone(), g.samples.len()))
                 .collect(),
-            positions: self.points().len(),
+            positions: self
+                .groups
+                .iter()
+                .flat_map(|g| &g.samples)
+                .filter(|s| s.sample.view.lat.is_some() && s.sample.view.lon.is_some())
+                .count(),
         }
     }
 

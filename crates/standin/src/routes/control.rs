@@ -2,6 +2,8 @@
 //! modes, read the counts, reset — how a run in another process
 //! (`mapit fixtures serve`) is driven.
 
+use std::collections::HashMap;
+
 use serde_json::{json, Value};
 
 use crate::fault::Fault;
@@ -22,28 +24,14 @@ pub(super) fn answer(state: &State, what: &str, req: &Request) -> Response {
             let times: usize = req.param("times").and_then(|t| t.parse().ok()).unwrap_or(1);
             match (service, fault) {
                 (Some(s), Some(f)) => {
-                    state.faults.lock().expect("faults").entry(s).or_default().extend(std::iter::repeat_n(f, times));
+                    state.inject(s, f, times);
                     Response::text(200, "ok")
                 }
                 _ => Response::text(400, "need service=nominatim|tiles|graph|cdn|overpass|weights and kind=429|500|504|truncate|slow:<ms>|query-timeout|remark-timeout|remark-oom"),
             }
         }
-        "counts" => {
-            let counts = state.counts.lock().expect("counts");
-            let m: serde_json::Map<String, Value> = counts
-                .iter()
-                .map(|(k, v)| (format!("{k:?}").to_lowercase(), json!(v)))
-                .collect();
-            Response::json(200, Value::Object(m).to_string())
-        }
-        "bytes" => {
-            let bytes = state.bytes.lock().expect("bytes");
-            let m: serde_json::Map<String, Value> = bytes
-                .iter()
-                .map(|(k, v)| (format!("{k:?}").to_lowercase(), json!(v)))
-                .collect();
-            Response::json(200, Value::Object(m).to_string())
-        }
+        "counts" => per_service(&state.counts.lock().expect("counts")),
+        "bytes" => per_service(&state.bytes.lock().expect("bytes")),
         "mode" => {
             let mut modes = state.modes.lock().expect("modes");
             if let Some(t) = req.param("tile_auth") {
@@ -88,4 +76,14 @@ pub(super) fn answer(state: &State, what: &str, req: &Request) -> Response {
         }
         _ => Response::text(404, "unknown control"),
     }
+}
+
+/// A per-service tally as a JSON object keyed by the lower-case service
+/// name (`{"graph": 3}`).
+fn per_service<T: Copy + Into<Value>>(tally: &HashMap<Service, T>) -> Response {
+    let m: serde_json::Map<String, Value> = tally
+        .iter()
+        .map(|(k, v)| (format!("{k:?}").to_lowercase(), (*v).into()))
+        .collect();
+    Response::json(200, Value::Object(m).to_string())
 }

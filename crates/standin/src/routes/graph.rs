@@ -3,6 +3,7 @@
 //! sequence's image ids, and the recorded errors for a missing object, a
 //! bad request and a search too costly for the server (an admission mode).
 
+use mapit_core::time::days_from_civil;
 use serde_json::{json, Value};
 
 use crate::admission;
@@ -106,18 +107,12 @@ fn captured_between(v: &Value, start: Option<&str>, end: Option<&str>) -> bool {
     };
     let day = |s: &str| -> Option<i64> {
         let d = s.get(..10)?;
-        let (y, m, dd): (i64, i64, i64) = (
+        let days = days_from_civil(
             d.get(..4)?.parse().ok()?,
             d.get(5..7)?.parse().ok()?,
             d.get(8..10)?.parse().ok()?,
         );
-        // Days from civil (proleptic Gregorian), then ms.
-        let y2 = if m <= 2 { y - 1 } else { y };
-        let era = y2.div_euclid(400);
-        let yoe = y2 - era * 400;
-        let doy = (153 * (m + if m > 2 { -3 } else { 9 }) + 2) / 5 + dd - 1;
-        let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-        Some((era * 146_097 + doe - 719_468) * 86_400_000)
+        Some(days * 86_400_000)
     };
     start.and_then(day).is_none_or(|s| ms >= s)
         && end.and_then(day).is_none_or(|e| ms < e + 86_400_000)
