@@ -95,6 +95,10 @@ cargo check --locked --target wasm32-unknown-unknown \
   -p mapit-core -p mapit-osm -p mapit-bev -p mapit-mapillary -p mapit-photo
 cargo check --locked --target wasm32-unknown-unknown -p mapit-mapper --no-default-features
 cargo check --locked --target wasm32-unknown-unknown -p mapit-mapper --no-default-features --features wgpu
+# The relaxed-SIMD matrix tile exists only in this build (the app's second
+# worker): linted here, where nothing else compiles it.
+cargo clippy --locked --target wasm32-unknown-unknown -p mapit-mapper --no-default-features \
+  --features relaxed-simd --quiet -- -D warnings
 
 # Without the `fixtures` feature: the binary mapit ships is linted as it
 # ships (the tests below build it with the feature).
@@ -105,6 +109,9 @@ cargo clippy --locked --workspace --all-targets --quiet -- -D warnings
 step "clippy (browser app, wasm32)"
 (cd web && CARGO_TARGET_DIR="$(web_target_dir)" \
   cargo clippy --locked --target wasm32-unknown-unknown --all-targets --quiet -- -D warnings)
+# The relaxed-SIMD worker binary builds only with its feature.
+(cd web && CARGO_TARGET_DIR="$(web_target_dir)" \
+  cargo clippy --locked --target wasm32-unknown-unknown --bins --features relaxed-simd --quiet -- -D warnings)
 # The fuzz targets are a workspace of their own too; stable clippy checks
 # them (only their build for libFuzzer needs nightly).
 step "clippy (fuzz targets)"

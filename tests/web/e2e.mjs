@@ -37,8 +37,10 @@
 //  3. WebGPU unavailable (Chromium without --enable-unsafe-webgpu): the CPU
 //     fallback predicts the same pair, says so, and agrees with WebGPU
 //     (max |Δp| ≤ 1e-4); both run in the Mapper worker, so during a CPU
-//     prediction the page has no long task over 200 ms; Cancel stops a
-//     prediction and Mapper restarts in a new worker;
+//     prediction the page has no long task over 200 ms; the relaxed-SIMD
+//     worker runs here, and where WebAssembly rejects relaxed SIMD the
+//     SIMD128 worker gives the same probabilities as `mapit predict`;
+//     Cancel stops a prediction and Mapper restarts in a new worker;
 //  4. errors: a malformed token, a revoked token, a rate limit, no images
 //     nearby, Overpass busy, a place not found, weights missing — each shows
 //     its message and the app still works afterwards;
@@ -52,12 +54,10 @@ import http from 'node:http';
 import os from 'node:os';
 import path from 'node:path';
 import zlib from 'node:zlib';
+
+import { BASE_ARGS, TYPES, bytesOf, maxDiff, npyData, png, state, withoutRelaxedSimd } from './lib.mjs';
 import { chromium } from 'playwright-core';
 
-const BASE_ARGS = [
-  '--headless=new', '--no-sandbox', '--disable-background-networking', '--disable-component-update',
-  '--disable-sync', '--no-first-run', '--enable-unsafe-swiftshader', '--use-angle=swiftshader',
-];
 const WEBGPU = '--enable-unsafe-webgpu';
 const TOKEN = 'MLY|4242424242|e2e0000000000000000000000000000';
 
@@ -125,9 +125,6 @@ const sentBytes = async (base) => (await (await fetch(`${base}/_control/bytes`))
 
 // ---------------------------------------------------------- static server
 
-const TYPES = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.css': 'text/css',
-  '.json': 'application/json', '.pbf': 'application/octet-stream', '.jpg': 'image/jpeg', '.png': 'image/png' };
-
 function startStatic(state) {
   const root = path.resolve(opts.dist);
   const server = http.createServer((req, res) => {
@@ -181,14 +178,6 @@ function watch(page) {
   return w;
 }
 
-const state = (page, key) => page.evaluate((k) => window.mapitState && window.mapitState[k], key);
-const bytesOf = async (page, key) => {
-  const a = await page.evaluate((k) => {
-    const v = window.mapitState && window.mapitState[k];
-    return v ? Array.from(v instanceof Float32Array ? new Uint8Array(v.buffer) : v) : null;
-  }, key);
-  return a ? Buffer.from(a) : null;
-};
 async function waitFor(page, fn, arg, what, timeout = 120000) {
   try {
     await page.waitForFunction(fn, arg, { timeout, polling: 100 });
@@ -202,13 +191,6 @@ async function waitFor(page, fn, arg, what, timeout = 120000) {
 const errorText = (page) => page.evaluate(() => [...document.querySelectorAll('.error')].map((e) => e.textContent).join(' | '));
 
 // ------------------------------------------------------------ mapit bev
-
-function npyData(file) {
-  const b = fs.readFileSync(file);
-  const major = b[6];
-  const hlen = major === 1 ? b.readUInt16LE(8) : b.readUInt32LE(8);
-  return b.subarray((major === 1 ? 10 : 12) + hlen);
-}
 
 let cliRuns = 0;
 function cliMask(osmBytesOrPath, poseStr, style) {
@@ -238,36 +220,6 @@ async function maskMatchesCli(page, osm, what) {
   const set = cli.reduce((a, v) => a + (v !== 0), 0);
   return check(cli.length === mask.length && diff === 0 && set > 0,
     `${what}: mask identical to \`mapit bev --style ${style}\` at ${pose} (${set} set values, ${diff} differ)`);
-}
-
-// A PNG (8-bit RGB) of raw pixels, for `mapit predict`.
-const CRC = Array.from({ length: 256 }, (_, n) => {
-  let c = n;
-  for (let k = 0; k < 8; k++) c = c & 1 ? 0xedb88320 ^ (c >>> 1) : c >>> 1;
-  return c >>> 0;
-});
-function crc32(buf) {
-  let c = 0xffffffff;
-  for (const b of buf) c = CRC[(c ^ b) & 0xff] ^ (c >>> 8);
-  return (c ^ 0xffffffff) >>> 0;
-}
-function png(rgb, w, h) {
-  const chunk = (type, data) => {
-    const len = Buffer.alloc(4);
-    len.writeUInt32BE(data.length);
-    const td = Buffer.concat([Buffer.from(type), data]);
-    const crc = Buffer.alloc(4);
-    crc.writeUInt32BE(crc32(td));
-    return Buffer.concat([len, td, crc]);
-  };
-  const ihdr = Buffer.alloc(13);
-  ihdr.writeUInt32BE(w, 0);
-  ihdr.writeUInt32BE(h, 4);
-  ihdr.set([8, 2, 0, 0, 0], 8);
-  const raw = Buffer.alloc((3 * w + 1) * h);
-  for (let y = 0; y < h; y++) rgb.copy(raw, y * (3 * w + 1) + 1, y * 3 * w, (y + 1) * 3 * w);
-  return Buffer.concat([Buffer.from([137, 80, 78, 71, 13, 10, 26, 10]), chunk('IHDR', ihdr),
-    chunk('IDAT', zlib.deflateSync(raw)), chunk('IEND', Buffer.alloc(0))]);
 }
 
 // The page's last prediction against `mapit predict` on the very pixels,
@@ -469,14 +421,6 @@ async function online(origin, shared, standin) {
 // storages: the first request learns the file's length with a one-byte
 // range at offset 0 (a CORS-safelisted range; docs/app.md).
 const PROBE_BYTES = 1;
-
-const maxDiff = (a, b) => {
-  const x = new Float32Array(a.buffer.slice(a.byteOffset, a.byteOffset + a.length));
-  const y = new Float32Array(b.buffer.slice(b.byteOffset, b.byteOffset + b.length));
-  let m = x.length === y.length ? 0 : Infinity;
-  for (let i = 0; i < x.length && i < y.length; i++) m = Math.max(m, Math.abs(x[i] - y[i]));
-  return m;
-};
 
 async function rangedWeights(origin, shared, standin) {
   log('2b. MIA-style checkpoint (weights + Adam state) by HTTP ranges from a Hugging Face-shaped URL');
@@ -817,6 +761,21 @@ async function cpuFallback(origin, shared) {
   check(lt.during.every(([, d]) => d <= 200),
     `no main-thread long task over 200 ms during the ${lt.ms.toFixed(0)} ms CPU prediction (${lt.during.length} long tasks, longest ${lt.worst.toFixed(0)} ms)`);
   await bare.close();
+  // The worker is built twice (SIMD128, and relaxed SIMD for the browsers
+  // that have it, like this Chromium); a browser whose WebAssembly rejects
+  // relaxed SIMD gets the SIMD128 build, with the same probabilities.
+  check(/with relaxed SIMD/.test(await page.locator('#backend').textContent()),
+    `Chromium runs the relaxed-SIMD worker: "${await page.locator('#backend').textContent()}"`);
+  const plain = await launch([]);
+  const p3 = await plain.newPage();
+  await withoutRelaxedSimd(p3);
+  await p3.goto(`${origin}/#image=lund-03`);
+  check(await waitFor(p3, () => (window.mapitState?.predictedFor || '').startsWith('lund-03@'), null, 'prediction without relaxed SIMD', 300000),
+    'without relaxed SIMD the sample photo is predicted on the CPU');
+  const note = await p3.locator('#backend').textContent();
+  check(/with SIMD/.test(note) && !/relaxed/.test(note), `…by the SIMD128 worker: "${note}"`);
+  await predictionMatchesCli(p3, opts.weights, 'sample photo, SIMD128 worker');
+  await plain.close();
   // Cancel: the worker stops, a new one gets the weights from the cache.
   let cancelled = false;
   for (const id of ['lund-04', 'lund-05', 'lund-06']) {

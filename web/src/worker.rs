@@ -17,13 +17,16 @@
 //! arrays transferred rather than copied), `in_worker` (the worker's
 //! message loop: load, predict), `backend` (WebGPU or the CPU, and the
 //! note that says which and why), `on_page` (the page's side: start,
-//! requests and their answers, cancel).
+//! requests and their answers, cancel), `script` (which of the worker's
+//! two builds, SIMD128 or relaxed SIMD, this browser runs).
 
 mod backend;
 mod in_worker;
 mod on_page;
 mod protocol;
+mod script;
 
 pub use in_worker::run;
 pub use on_page::{cancel_starting, Mapper, OnProgress, OnStage, Predicted, Source};
 pub use protocol::Loaded;
+pub use script::has_relaxed_simd;

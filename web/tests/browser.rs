@@ -169,3 +169,11 @@ async fn fetch_answers_come_back_with_status_and_bytes() {
     let e = net::send(&net::Call::get("http://127.0.0.1:9/nothing")).await;
     assert!(e.is_err());
 }
+
+#[wasm_bindgen_test]
+fn chromium_validates_the_relaxed_simd_probe() {
+    // Chromium has run relaxed SIMD since 114: the page starts the
+    // relaxed-SIMD worker there (the e2e test turns it off and gets the
+    // SIMD128 one).
+    assert!(mapit_web::worker::has_relaxed_simd());
+}

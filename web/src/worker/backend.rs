@@ -105,8 +105,15 @@ pub(super) async fn start(
     (
         Backend::Cpu(Box::new(CpuBackend::new(weights))),
         format!(
-            "Running on the CPU in WebAssembly, in a Web Worker (the page stays responsive, \
-             but single-threaded and much slower): {why_cpu}."
+            "Running on the CPU in WebAssembly{}, in a Web Worker (the page stays responsive, \
+             but single-threaded and much slower): {why_cpu}.",
+            if cfg!(feature = "relaxed-simd") {
+                " with relaxed SIMD"
+            } else if cfg!(target_feature = "simd128") {
+                " with SIMD"
+            } else {
+                ""
+            }
         ),
     )
 }

@@ -18,9 +18,6 @@ use wasm_bindgen::JsCast;
 use super::protocol::{Done, FromWorker, Loaded, Moved, ToWorker, WeightsFrom, LOADING};
 use crate::net::js_text;
 
-/// The worker script trunk writes next to the page (`data-loader-shim`).
-const WORKER_URL: &str = "./mapit-worker_loader.js";
-
 /// The id the worker's [`FromWorker::Started`] answers (never a request's).
 const STARTED: u64 = u64::MAX;
 
@@ -130,12 +127,9 @@ impl Mapper {
         on_stage: OnStage,
         on_progress: OnProgress,
     ) -> Result<Mapper, String> {
-        let worker = web_sys::Worker::new(WORKER_URL).map_err(|e| {
-            format!(
-                "The Mapper worker ({WORKER_URL}) could not start: {}",
-                js_text(e)
-            )
-        })?;
+        let url = super::script::url();
+        let worker = web_sys::Worker::new(url)
+            .map_err(|e| format!("The Mapper worker ({url}) could not start: {}", js_text(e)))?;
         let state = Rc::new(RefCell::new(Shared {
             next_id: 1,
             on_stage: Some(on_stage),

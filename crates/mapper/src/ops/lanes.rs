@@ -132,7 +132,8 @@ impl Lanes for f32 {
 #[derive(Clone, Copy)]
 pub(crate) struct Vector<const N: usize>([f32; N]);
 
-/// The baseline copy's lanes (two SSE registers, or scalars on wasm32).
+/// The baseline copy's lanes (two SSE registers, or two SIMD128 vectors
+/// on wasm32 built with `+simd128`, as the app is: `.cargo/config.toml`).
 pub(crate) type Portable = Vector<8>;
 
 impl<const N: usize> Lanes for Vector<N> {

@@ -406,6 +406,7 @@ mod tests {
 
     /// Every kernel copy this CPU can run.
     fn isas() -> Vec<Isa> {
+        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
         let mut v = vec![Isa::Portable];
         #[cfg(target_arch = "x86_64")]
         {

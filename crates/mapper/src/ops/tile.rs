@@ -68,6 +68,7 @@ pub(crate) fn tile(isa: Isa, kc: usize, ap: &[f32], bp: &[f32], ct: CTile<'_>, s
 /// Rows `R0..R0 + R`, columns `C0..C0 + C` of a tile, accumulated in
 /// registers over `kc` steps. `FMA` selects fused multiply-adds (only where
 /// the hardware has them: elsewhere `mul_add` is a slow library call).
+#[cfg(not(all(target_arch = "wasm32", feature = "relaxed-simd")))]
 #[inline(always)]
 fn sub_tile<const R0: usize, const R: usize, const C0: usize, const C: usize, const FMA: bool>(
     kc: usize,
@@ -174,6 +175,7 @@ unsafe fn tile_avx2(kc: usize, ap: &[f32], bp: &[f32], ct: CTile<'_>, st: Store<
     store(&mut acc, ct, st);
 }
 
+#[cfg(not(all(target_arch = "wasm32", feature = "relaxed-simd")))]
 fn tile_portable(kc: usize, ap: &[f32], bp: &[f32], ct: CTile<'_>, st: Store<'_>) {
     // 4 × 8: 8 accumulators of 4 lanes (SSE2, wasm SIMD) or scalars.
     let mut acc = [[0.0f32; NR]; MR];
@@ -189,4 +191,60 @@ fn tile_portable(kc: usize, ap: &[f32], bp: &[f32], ct: CTile<'_>, st: Store<'_>
     row_band!(4);
     row_band!(8);
     store(&mut acc, ct, st);
+}
+
+/// The wasm32 tile with relaxed SIMD: the portable tile's 4 × 8 sub-tiles,
+/// each step one `f32x4.relaxed_madd` per accumulator instead of a multiply
+/// and an add (the engine fuses it where the CPU has FMA, as the native
+/// AVX kernels do; the rounding differs from the portable copy's by as
+/// much as theirs does).
+#[cfg(all(target_arch = "wasm32", feature = "relaxed-simd"))]
+#[target_feature(enable = "relaxed-simd")]
+fn tile_portable(kc: usize, ap: &[f32], bp: &[f32], ct: CTile<'_>, st: Store<'_>) {
+    let mut acc = [[0.0f32; NR]; MR];
+    for r0 in (0..MR).step_by(4) {
+        for c0 in (0..NR).step_by(8) {
+            relaxed_sub_tile(r0, c0, kc, ap, bp, &mut acc);
+        }
+    }
+    store(&mut acc, ct, st);
+}
+
+/// Rows `r0..r0 + 4`, columns `c0..c0 + 8` of a tile: 8 accumulators of 4
+/// lanes, 2 loads of B and 4 broadcasts of A per step of k.
+#[cfg(all(target_arch = "wasm32", feature = "relaxed-simd"))]
+#[target_feature(enable = "relaxed-simd")]
+#[inline]
+fn relaxed_sub_tile(r0: usize, c0: usize, kc: usize, ap: &[f32], bp: &[f32], acc: &mut Acc) {
+    use core::arch::wasm32::{f32x4, f32x4_relaxed_madd, f32x4_splat, v128};
+    let lanes = |s: &[f32]| f32x4(s[0], s[1], s[2], s[3]);
+    let mut s = [[f32x4_splat(0.0); 2]; 4];
+    for (a, b) in ap.chunks_exact(MR).zip(bp.chunks_exact(NR)).take(kc) {
+        let b = &b[c0..c0 + 8];
+        let (b0, b1): (v128, v128) = (lanes(&b[..4]), lanes(&b[4..]));
+        for (r, row) in s.iter_mut().enumerate() {
+            let av = f32x4_splat(a[r0 + r]);
+            row[0] = f32x4_relaxed_madd(av, b0, row[0]);
+            row[1] = f32x4_relaxed_madd(av, b1, row[1]);
+        }
+    }
+    for (r, row) in s.iter().enumerate() {
+        for (h, v) in row.iter().enumerate() {
+            let out = &mut acc[r0 + r][c0 + 4 * h..c0 + 4 * h + 4];
+            out.copy_from_slice(&f32x4_lanes(*v));
+        }
+    }
+}
+
+/// The four lanes of `v`.
+#[cfg(all(target_arch = "wasm32", feature = "relaxed-simd"))]
+#[inline(always)]
+fn f32x4_lanes(v: core::arch::wasm32::v128) -> [f32; 4] {
+    use core::arch::wasm32::f32x4_extract_lane;
+    [
+        f32x4_extract_lane::<0>(v),
+        f32x4_extract_lane::<1>(v),
+        f32x4_extract_lane::<2>(v),
+        f32x4_extract_lane::<3>(v),
+    ]
 }

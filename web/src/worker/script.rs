@@ -1,0 +1,59 @@
+//! Which build of the worker the page starts. WebAssembly has no run-time
+//! feature test inside a module (a module that uses an instruction the
+//! browser lacks does not load at all), so the worker is built twice:
+//! with SIMD128, which every current browser runs, and with relaxed SIMD
+//! too (`f32x4.relaxed_madd` in the matrix kernel: Chrome 114, Firefox 145;
+//! not in Safari yet). The page asks the browser to validate a tiny module
+//! that uses relaxed SIMD and starts the build it can run.
+
+use js_sys::{Uint8Array, WebAssembly};
+
+/// The SIMD128 worker trunk writes next to the page (`data-loader-shim`).
+const SIMD_URL: &str = "./mapit-worker_loader.js";
+/// The relaxed-SIMD worker (the `relaxed-simd` feature).
+const RELAXED_URL: &str = "./mapit-worker-relaxed_loader.js";
+
+/// A module with one function, `() -> v128`, whose body is
+/// `f32x4.relaxed_madd` (0xfd 0x105) of three zero constants.
+#[rustfmt::skip]
+const RELAXED_PROBE: &[u8] = &[
+    0x00, 0x61, 0x73, 0x6d, 0x01, 0x00, 0x00, 0x00, // magic, version 1
+    0x01, 0x05, 0x01, 0x60, 0x00, 0x01, 0x7b,       // types: () -> v128
+    0x03, 0x02, 0x01, 0x00,                         // functions: one, of type 0
+    0x0a, 0x3d, 0x01,                               // code: 61 bytes, one body
+    0x3b, 0x00,                                     // 59 bytes, no locals
+    0xfd, 0x0c, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, // v128.const 0
+    0xfd, 0x0c, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+    0xfd, 0x0c, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+    0xfd, 0x85, 0x02,                               // f32x4.relaxed_madd
+    0x0b,                                           // end
+];
+
+/// Whether this browser runs WebAssembly relaxed SIMD.
+pub fn has_relaxed_simd() -> bool {
+    WebAssembly::validate(&Uint8Array::from(RELAXED_PROBE).into()).unwrap_or(false)
+}
+
+/// The worker script for this browser.
+pub(crate) fn url() -> &'static str {
+    if has_relaxed_simd() {
+        RELAXED_URL
+    } else {
+        SIMD_URL
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_probe_sizes_its_sections_right() {
+        // The code section's size and the body's size count the bytes
+        // after them; the body ends the module.
+        assert_eq!(RELAXED_PROBE.len(), 82);
+        assert_eq!(usize::from(RELAXED_PROBE[20]), RELAXED_PROBE.len() - 21);
+        assert_eq!(usize::from(RELAXED_PROBE[22]), RELAXED_PROBE.len() - 23);
+        assert_eq!(RELAXED_PROBE.last(), Some(&0x0b));
+    }
+}
