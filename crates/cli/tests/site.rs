@@ -281,6 +281,18 @@ fn decode_png(bytes: &[u8]) -> (usize, usize, Vec<u8>) {
     (f.width as usize, f.height as usize, px)
 }
 
+/// `mapit site DATASET -o OUT EXTRA…`.
+fn run_site(dataset: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "site",
+        dataset.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    mapit(&args)
+}
+
 #[test]
 fn site_of_a_small_dataset() {
     let root = tmp("site");
@@ -288,10 +300,6 @@ fn site_of_a_small_dataset() {
     let out = root.join("site");
     let run = |per_page: &str, extra: &[&str]| {
         let mut args = vec![
-            "site",
-            made.dataset.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
             "--no-tiles",
             "--per-page",
             per_page,
@@ -299,7 +307,7 @@ fn site_of_a_small_dataset() {
             "Test <dataset> & co",
         ];
         args.extend_from_slice(extra);
-        mapit(&args)
+        run_site(&made.dataset, &out, &args)
     };
     let o = run("3", &[]);
     let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
@@ -508,18 +516,18 @@ fn site_of_a_small_dataset() {
     let o3 = run("48", &["-q"]);
     assert_eq!(o3.status.code(), Some(1));
     let fresh_out = root.join("fresh");
-    let o4 = mapit(&[
-        "site",
-        made.dataset.to_str().unwrap(),
-        "-o",
-        fresh_out.to_str().unwrap(),
-        "--no-tiles",
-        "--per-page",
-        "48",
-        "--title",
-        "Test <dataset> & co",
-        "-q",
-    ]);
+    let o4 = run_site(
+        &made.dataset,
+        &fresh_out,
+        &[
+            "--no-tiles",
+            "--per-page",
+            "48",
+            "--title",
+            "Test <dataset> & co",
+            "-q",
+        ],
+    );
     assert_eq!(o4.status.code(), Some(1));
     assert!(
         snapshot(&out) == snapshot(&fresh_out),
@@ -527,12 +535,7 @@ fn site_of_a_small_dataset() {
     );
 
     // A non-empty directory that is not a site is refused, untouched.
-    let o5 = mapit(&[
-        "site",
-        made.dataset.to_str().unwrap(),
-        "-o",
-        made.dataset.to_str().unwrap(),
-    ]);
+    let o5 = run_site(&made.dataset, &made.dataset, &[]);
     assert_eq!(o5.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o5.stderr).contains("is not a mapit site"));
     assert!(!made.dataset.join("index.html").exists());
@@ -549,13 +552,7 @@ fn unreadable_mask_leaves_the_sample_out() {
     let bad = dataset.join("lund/semantic_masks/22.npy");
     std::fs::write(&bad, b"\x93NUMPY garbage").unwrap();
     let out = root.join("site");
-    let o = mapit(&[
-        "site",
-        root.join("dataset").to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--no-tiles",
-    ]);
+    let o = run_site(&root.join("dataset"), &out, &["--no-tiles"]);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains(&format!("{}", bad.display())), "{stderr}");
@@ -660,14 +657,7 @@ fn no_app_no_app_link_and_no_broken_link() {
     let root = tmp("site-noapp");
     let dataset = two_sample_dataset(&root);
     let out = root.join("site");
-    let o = mapit(&[
-        "site",
-        dataset.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--no-tiles",
-        "-q",
-    ]);
+    let o = run_site(&dataset, &out, &["--no-tiles", "-q"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let page = std::fs::read_to_string(out.join("samples/lund/11.html")).unwrap();
     assert!(!page.contains("app-link") && !page.contains("app/index.html"));
@@ -685,19 +675,12 @@ fn app_copied_into_the_site_is_linked_and_nothing_is_broken() {
     let dataset = two_sample_dataset(&root);
     let app = fake_app(&root);
     let out = root.join("site");
-    let site = |extra: &[&str]| {
-        let mut args = vec![
-            "site",
-            dataset.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--no-tiles",
-            "-q",
-        ];
+    let run = |extra: &[&str]| {
+        let mut args = vec!["--no-tiles", "-q"];
         args.extend_from_slice(extra);
-        mapit(&args)
+        run_site(&dataset, &out, &args)
     };
-    let o = site(&["--app", app.to_str().unwrap()]);
+    let o = run(&["--app", app.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for f in ["index.html", "mapit-web-1a2b.js", "sample/lund.json"] {
         assert_eq!(
@@ -714,7 +697,7 @@ fn app_copied_into_the_site_is_linked_and_nothing_is_broken() {
     assert_eq!(broken_links(&out), Vec::<String>::new());
 
     // An absolute --app-url wins over the copied app for the link.
-    let o = site(&[
+    let o = run(&[
         "--app",
         app.to_str().unwrap(),
         "--app-url",
@@ -725,7 +708,7 @@ fn app_copied_into_the_site_is_linked_and_nothing_is_broken() {
     assert!(page.contains(r#"href="https://app.example/#image=11""#));
 
     // Without --app the app goes with the rest of the earlier run's files.
-    let o = site(&[]);
+    let o = run(&[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!out.join("app").exists(), "the earlier app is swept");
     let page = std::fs::read_to_string(out.join("samples/lund/11.html")).unwrap();
@@ -736,14 +719,7 @@ fn app_copied_into_the_site_is_linked_and_nothing_is_broken() {
     let empty = root.join("not-an-app");
     std::fs::create_dir_all(&empty).unwrap();
     let fresh = root.join("fresh");
-    let o = mapit(&[
-        "site",
-        dataset.to_str().unwrap(),
-        "-o",
-        fresh.to_str().unwrap(),
-        "--app",
-        empty.to_str().unwrap(),
-    ]);
+    let o = run_site(&dataset, &fresh, &["--app", empty.to_str().unwrap()]);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{stderr}");
     assert!(
@@ -779,15 +755,9 @@ fn linked_site_inside_the_dataset() {
     let made = make_dataset(&root);
     let site = made.dataset.join("site");
     let run = |out: &Path, extra: &[&str]| {
-        let mut args = vec![
-            "site",
-            made.dataset.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--no-tiles",
-        ];
+        let mut args = vec!["--no-tiles"];
         args.extend_from_slice(extra);
-        mapit(&args)
+        run_site(&made.dataset, out, &args)
     };
     // Not quiet: `-q` would hide the note whether or not it is due.
     let o = run(&site, &["--link-dataset"]);
@@ -930,15 +900,7 @@ fn adding_a_place_rewrites_only_its_files_and_the_overview() {
     let root = tmp("site-add");
     let dataset = two_sample_dataset(&root);
     let out = root.join("site");
-    let run = || {
-        mapit(&[
-            "site",
-            dataset.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--no-tiles",
-        ])
-    };
+    let run = || run_site(&dataset, &out, &["--no-tiles"]);
     let o = run();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let files = snapshot(&out);

@@ -25,6 +25,29 @@ pub(super) struct Scratch {
     types: Vec<u64>,
 }
 
+impl Scratch {
+    /// Empties every buffer (keeping its capacity): each element starts
+    /// from nothing, whichever buffers it uses.
+    fn clear(&mut self) {
+        for v in [
+            &mut self.ids,
+            &mut self.lats,
+            &mut self.lons,
+            &mut self.refs,
+        ] {
+            v.clear();
+        }
+        for v in [
+            &mut self.keys,
+            &mut self.vals,
+            &mut self.roles,
+            &mut self.types,
+        ] {
+            v.clear();
+        }
+    }
+}
+
 /// An `OSMData` block: its string table and scaling, then every group's
 /// elements into `b`.
 pub(super) fn parse_primitive_block(
@@ -96,8 +119,7 @@ fn parse_node(
     b: &mut Builder,
     s: &mut Scratch,
 ) -> Result<()> {
-    s.keys.clear();
-    s.vals.clear();
+    s.clear();
     let (mut id, mut lat, mut lon) = (None, None, None);
     let mut m = Message::new(buf);
     let wire_err =
@@ -133,10 +155,7 @@ fn parse_dense(
     b: &mut Builder,
     s: &mut Scratch,
 ) -> Result<()> {
-    s.ids.clear();
-    s.lats.clear();
-    s.lons.clear();
-    s.keys.clear();
+    s.clear();
     let mut m = Message::new(buf);
     let err = |e: WireError| ctx.wire(None, "DenseNodes", &e);
     while let Some((field, v)) = m.next_field().map_err(err)? {
@@ -190,11 +209,7 @@ fn parse_way(
     b: &mut Builder,
     s: &mut Scratch,
 ) -> Result<()> {
-    s.keys.clear();
-    s.vals.clear();
-    s.refs.clear();
-    s.lats.clear();
-    s.lons.clear();
+    s.clear();
     let mut id = None;
     let mut m = Message::new(buf);
     let wire_err =
@@ -253,11 +268,7 @@ fn parse_relation(
     b: &mut Builder,
     s: &mut Scratch,
 ) -> Result<()> {
-    s.keys.clear();
-    s.vals.clear();
-    s.roles.clear();
-    s.refs.clear();
-    s.types.clear();
+    s.clear();
     let mut id = None;
     let mut m = Message::new(buf);
     let wire_err = |e: WireError, id: Option<i64>| {
