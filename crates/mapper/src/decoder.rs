@@ -5,7 +5,7 @@
 //! the preceding convolution when the decoder is built. InstanceNorm has no
 //! parameters and uses per-map statistics, so it runs at inference.
 
-use crate::ops::conv::Conv2d;
+use crate::ops::conv::{Conv2d, Kernel};
 use crate::ops::norm::instance_norm_hwc;
 use crate::ops::resize::resize_bilinear_hwc;
 use crate::projection::Map;
@@ -58,16 +58,18 @@ impl ConvSpec {
         }
     }
 
+    /// Its geometry.
+    pub(crate) fn kernel(&self) -> Kernel {
+        Kernel {
+            cin: self.cin,
+            k: self.k,
+            stride: self.stride,
+            pad: self.pad,
+        }
+    }
+
     fn build(&self) -> Conv2d {
-        Conv2d::new(
-            &self.weight,
-            self.cout,
-            self.cin,
-            self.k,
-            self.stride,
-            self.pad,
-            self.bias.clone(),
-        )
+        Conv2d::with_kernel(&self.weight, self.cout, self.kernel(), self.bias.clone())
     }
 }
 

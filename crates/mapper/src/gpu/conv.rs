@@ -5,6 +5,7 @@
 use super::context::{Gpu, Matrix};
 use super::error::GpuError;
 use crate::decoder::ConvSpec;
+use crate::ops::conv::Kernel;
 
 type Buffer = ::wgpu::Buffer;
 
@@ -15,10 +16,7 @@ pub(crate) struct GpuConv {
     weight: Matrix,
     pub(crate) bias: Option<Buffer>,
     pub(crate) cout: usize,
-    pub(crate) cin: usize,
-    pub(crate) k: usize,
-    pub(crate) stride: usize,
-    pub(crate) pad: usize,
+    pub(crate) kernel: Kernel,
 }
 
 impl GpuConv {
@@ -47,10 +45,7 @@ impl GpuConv {
             weight: gpu.upload_matrix(what, &packed)?,
             bias,
             cout,
-            cin,
-            k,
-            stride: spec.stride,
-            pad: spec.pad,
+            kernel: spec.kernel(),
         })
     }
 
@@ -61,10 +56,10 @@ impl GpuConv {
 
     /// Output size for an `h × w` input.
     pub(crate) fn out_size(&self, h: usize, w: usize) -> Result<(usize, usize), GpuError> {
-        crate::ops::conv::out_size(h, w, self.k, self.stride, self.pad).ok_or_else(|| {
+        self.kernel.out_size(h, w).ok_or_else(|| {
             GpuError::Shape(format!(
                 "{h}×{w} map is smaller than the {k}×{k} kernel",
-                k = self.k
+                k = self.kernel.k
             ))
         })
     }

@@ -4,6 +4,7 @@
 //! `kernels/gemm.wgsl`). Offsets and strides are in elements.
 
 use super::context::Matrix;
+use crate::ops::conv::Kernel;
 
 type Buffer = ::wgpu::Buffer;
 
@@ -82,15 +83,13 @@ impl<'a> View<'a> {
 pub(crate) enum ALoad<'a> {
     /// A strided matrix.
     Matrix(View<'a>),
-    /// Implicit im2col of a channels-last map.
+    /// Implicit im2col of a channels-last `h × w` map, `out_w` output
+    /// pixels a row.
     Conv {
         buf: &'a Buffer,
+        kernel: Kernel,
         h: usize,
         w: usize,
-        cin: usize,
-        k: usize,
-        stride: usize,
-        pad: usize,
         out_w: usize,
     },
     /// Patchify of a planar 3-channel image.

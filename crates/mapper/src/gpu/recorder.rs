@@ -215,16 +215,14 @@ impl<'a> Recorder<'a> {
             }
             ALoad::Conv {
                 buf,
+                kernel,
                 h,
                 w,
-                cin,
-                k,
-                stride,
-                pad,
                 out_w,
             } => {
-                (q.in_h, q.in_w, q.cin, q.kw) = (u(h), u(w), u(cin), u(k));
-                (q.stride, q.pad, q.out_w, q.in_row) = (u(stride), u(pad), u(out_w), u(w));
+                (q.in_h, q.in_w, q.cin, q.kw) = (u(h), u(w), u(kernel.cin), u(kernel.k));
+                (q.stride, q.pad) = (u(kernel.stride), u(kernel.pad));
+                (q.out_w, q.in_row) = (u(out_w), u(w));
                 (half.map_or(&p.conv, |h| &h.conv), buf)
             }
             ALoad::Patch {
@@ -389,19 +387,15 @@ impl<'a> Recorder<'a> {
         epi: Epilogue<'_>,
     ) -> Result<(usize, usize), GpuError> {
         let (oh, ow) = conv.out_size(h, w)?;
-        let kk = conv.k * conv.k * conv.cin;
-        // A 1×1 stride-1 conv is a plain product over pixels.
-        let a = if conv.k == 1 && conv.stride == 1 && conv.pad == 0 {
-            ALoad::Matrix(View::rows(x, conv.cin))
+        let kk = conv.kernel.taps();
+        let a = if conv.kernel.is_pointwise() {
+            ALoad::Matrix(View::rows(x, conv.kernel.cin))
         } else {
             ALoad::Conv {
                 buf: x,
+                kernel: conv.kernel,
                 h,
                 w,
-                cin: conv.cin,
-                k: conv.k,
-                stride: conv.stride,
-                pad: conv.pad,
                 out_w: ow,
             }
         };

@@ -11,14 +11,42 @@
 
 use super::matmul::{gemm, gemm_rows, Bias, Epilogue, MatRef, PackedB, RowSource};
 
+/// A convolution's geometry: `cin` input channels, a square `k × k`
+/// kernel, `stride` and symmetric zero padding `pad`. Both backends read
+/// their inputs by it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Kernel {
+    pub(crate) cin: usize,
+    pub(crate) k: usize,
+    pub(crate) stride: usize,
+    pub(crate) pad: usize,
+}
+
+impl Kernel {
+    /// The output size on an `h × w` map; `None` where the padded map is
+    /// smaller than the kernel or the stride is 0.
+    pub(crate) fn out_size(&self, h: usize, w: usize) -> Option<(usize, usize)> {
+        let Kernel { k, stride, pad, .. } = *self;
+        let side = |n: usize| Some((n + 2 * pad).checked_sub(k)?.checked_div(stride)? + 1);
+        Some((side(h)?, side(w)?))
+    }
+
+    /// Values per receptive field (`k·k·cin`): the product's inner size.
+    pub(crate) fn taps(&self) -> usize {
+        self.k * self.k * self.cin
+    }
+
+    /// A 1 × 1, stride-1, unpadded kernel: a plain product over pixels.
+    pub(crate) fn is_pointwise(&self) -> bool {
+        self.k == 1 && self.stride == 1 && self.pad == 0
+    }
+}
+
 /// A convolution with square kernel, symmetric zero padding and a bias.
 #[derive(Debug, Clone)]
 pub struct Conv2d {
-    cin: usize,
+    kernel: Kernel,
     cout: usize,
-    k: usize,
-    stride: usize,
-    pad: usize,
     weight: PackedB,
     bias: Vec<f32>,
 }
@@ -34,14 +62,28 @@ impl Conv2d {
         pad: usize,
         bias: Option<Vec<f32>>,
     ) -> Self {
-        assert_eq!(weight.len(), cout * cin * k * k, "conv weight size");
-        let packed = PackedB::from_nk(&taps_by_channel(weight, cout, cin, k), cout, k * k * cin);
-        Self {
+        let kernel = Kernel {
             cin,
-            cout,
             k,
             stride,
             pad,
+        };
+        Self::with_kernel(weight, cout, kernel, bias)
+    }
+
+    /// [`Conv2d::new`] with the geometry as one value.
+    pub(crate) fn with_kernel(
+        weight: &[f32],
+        cout: usize,
+        kernel: Kernel,
+        bias: Option<Vec<f32>>,
+    ) -> Self {
+        let Kernel { cin, k, .. } = kernel;
+        assert_eq!(weight.len(), cout * kernel.taps(), "conv weight size");
+        let packed = PackedB::from_nk(&taps_by_channel(weight, cout, cin, k), cout, kernel.taps());
+        Self {
+            kernel,
+            cout,
             weight: packed,
             bias: bias.unwrap_or_else(|| vec![0.0; cout]),
         }
@@ -54,17 +96,18 @@ impl Conv2d {
 
     /// Convolves an `h × w × cin` map; returns the output and its size.
     pub fn forward(&self, x: &[f32], h: usize, w: usize) -> (Vec<f32>, usize, usize) {
-        let (k, s, p, cin) = (self.k, self.stride, self.pad, self.cin);
-        assert_eq!(x.len(), h * w * cin, "conv input size");
-        let (oh, ow) = out_size(h, w, k, s, p).expect("conv input smaller than the kernel");
+        let kernel = self.kernel;
+        assert_eq!(x.len(), h * w * kernel.cin, "conv input size");
+        let (oh, ow) = kernel
+            .out_size(h, w)
+            .expect("conv input smaller than the kernel");
         let mut out = vec![0.0f32; oh * ow * self.cout];
-        let kk = k * k * cin;
-        if k == 1 && s == 1 && p == 0 {
+        if kernel.is_pointwise() {
             gemm(
                 MatRef {
                     data: x,
                     m: h * w,
-                    stride: cin,
+                    stride: kernel.cin,
                 },
                 &self.weight,
                 Bias::Col(&self.bias),
@@ -75,16 +118,13 @@ impl Conv2d {
         }
         let fields = Fields {
             x,
+            kernel,
             h,
             w,
-            cin,
-            k,
-            stride: s,
-            pad: p,
             ow,
             rows: oh * ow,
         };
-        debug_assert_eq!(self.weight.k(), kk);
+        debug_assert_eq!(self.weight.k(), kernel.taps());
         gemm_rows(
             fields,
             &self.weight,
@@ -113,20 +153,6 @@ pub(crate) fn taps_by_channel(weight: &[f32], cout: usize, cin: usize, k: usize)
     rows
 }
 
-/// The output size of a `k × k` convolution with `stride` and zero `pad`
-/// on an `h × w` map; `None` where the padded map is smaller than the
-/// kernel or the stride is 0.
-pub(crate) fn out_size(
-    h: usize,
-    w: usize,
-    k: usize,
-    stride: usize,
-    pad: usize,
-) -> Option<(usize, usize)> {
-    let side = |n: usize| Some((n + 2 * pad).checked_sub(k)?.checked_div(stride)? + 1);
-    Some((side(h)?, side(w)?))
-}
-
 /// The receptive fields of a convolution's output pixels, as the rows of
 /// the product's left operand: row `oy·ow + ox`, column `(ky·k + kx)·cin
 /// + c` is input pixel `(oy·stride + ky − pad, ox·stride + kx − pad)`,
@@ -134,12 +160,9 @@ pub(crate) fn out_size(
 #[derive(Clone, Copy)]
 struct Fields<'a> {
     x: &'a [f32],
+    kernel: Kernel,
     h: usize,
     w: usize,
-    cin: usize,
-    k: usize,
-    stride: usize,
-    pad: usize,
     ow: usize,
     rows: usize,
 }
@@ -151,15 +174,20 @@ impl RowSource for Fields<'_> {
 
     fn segment<'a>(&'a self, i: usize, k0: usize, tmp: &'a mut [f32]) -> &'a [f32] {
         let (oy, ox) = (i / self.ow, i % self.ow);
-        let cin = self.cin;
+        let Kernel {
+            cin,
+            k,
+            stride,
+            pad,
+        } = self.kernel;
         let end = k0 + tmp.len();
         let mut col = k0;
         while col < end {
             let (tap, c0) = (col / cin, col % cin);
             let run = (cin - c0).min(end - col);
-            let (ky, kx) = (tap / self.k, tap % self.k);
-            let iy = (oy * self.stride + ky).checked_sub(self.pad);
-            let ix = (ox * self.stride + kx).checked_sub(self.pad);
+            let (ky, kx) = (tap / k, tap % k);
+            let iy = (oy * stride + ky).checked_sub(pad);
+            let ix = (ox * stride + kx).checked_sub(pad);
             let dst = &mut tmp[col - k0..col - k0 + run];
             match (iy, ix) {
                 (Some(iy), Some(ix)) if iy < self.h && ix < self.w => {
