@@ -2,7 +2,7 @@
 //! feature test inside a module (a module that uses an instruction the
 //! browser lacks does not load at all), so the worker is built twice:
 //! with SIMD128, which every current browser runs, and with relaxed SIMD
-//! too (`f32x4.relaxed_madd` in the matrix kernel: Chrome 114, Firefox 145;
+//! too (`f32x4.relaxed_madd` in the matrix kernel: Chrome since 114;
 //! not in Safari yet). The page asks the browser to validate a tiny module
 //! that uses relaxed SIMD and starts the build it can run.
 
