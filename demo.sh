@@ -4,9 +4,11 @@
 #   ./demo.sh [--port 8080] [--weights mapper.safetensors]
 #
 # On a fresh machine it first installs what the build needs (the wasm32
-# target, trunk 0.21.14, wasm-bindgen-cli 0.2.130; ~15 min once on 2 cores),
+# target, trunk 0.21.14, wasm-bindgen-cli 0.2.130; ~15 min once on 2 cores;
+# the pinned nightly for the worker's threaded build, scripts/threaded-worker.sh),
 # then builds dist/ and serves it at http://127.0.0.1:PORT/ with Python's
-# static file server. Without a Mapillary token (and with --weights) nothing else is contacted:
+# static file server, sending dist/_headers' COOP/COEP (scripts/serve.py).
+# Without a Mapillary token (and with --weights) nothing else is contacted:
 # the page runs on static/sample/ (Helsinki OSM, Lund photos). With
 # --weights (default: static/weights/mapper.safetensors when present), Mapper's
 # weights (`mapit weights convert` output) are copied to
@@ -21,7 +23,7 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --port) port="$2"; shift 2 ;;
     --weights) weights="$2"; shift 2 ;;
-    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
     *) echo "unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -31,6 +33,7 @@ if ! rustup target list --installed | grep -qx wasm32-unknown-unknown; then
 fi
 . scripts/web-tools.sh
 web_tools_install
+bash scripts/threaded-worker.sh --install
 env -u CARGO_TARGET_DIR trunk --config trunk.toml build --release
 if [ -z "$weights" ] && [ -f static/weights/mapper.safetensors ]; then
   weights=static/weights/mapper.safetensors
@@ -50,4 +53,4 @@ with open("dist/config.json", "w") as f:
 PY
 fi
 echo "mapit demo: open http://127.0.0.1:$port/ (Ctrl-C stops it)"
-exec python3 -m http.server --bind 127.0.0.1 --directory dist "$port"
+exec python3 scripts/serve.py dist "$port"

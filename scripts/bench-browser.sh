@@ -15,6 +15,7 @@ export PATH="$HOME/.cargo/bin:$PATH"
 . scripts/web-tools.sh
 . scripts/target-dirs.sh
 web_tools_install
+bash scripts/threaded-worker.sh --install
 npm ci --prefix tests/web --no-audit --no-fund --loglevel=error
 
 target="${CARGO_TARGET_DIR:-$PWD/target}"

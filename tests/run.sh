@@ -23,11 +23,13 @@ step "installing what is missing"
 . scripts/target-dirs.sh
 
 # The build tools of the fuzz targets (cargo-fuzz) and of the browser app
-# (trunk, wasm-bindgen-cli) take minutes to compile and need nothing from
-# the steps below, so they build in the background while the packages
-# download and the workspace compiles; the fuzz step waits for them.
+# (trunk, wasm-bindgen-cli, the pinned nightly of the worker's threaded
+# build) take minutes to install and need nothing from the steps below, so
+# they build in the background while the packages download and the
+# workspace compiles; the fuzz step waits for them.
 tools_log=$(mktemp)
-( . scripts/web-tools.sh && web_tools_install && ./fuzz/run.sh --install ) >"$tools_log" 2>&1 &
+( . scripts/web-tools.sh && web_tools_install && bash scripts/threaded-worker.sh --install \
+  && ./fuzz/run.sh --install ) >"$tools_log" 2>&1 &
 tools_pid=$!
 wait_for_tools() {
   if ! wait "$tools_pid"; then
@@ -109,9 +111,13 @@ cargo clippy --locked --workspace --all-targets --quiet -- -D warnings
 step "clippy (browser app, wasm32)"
 (cd web && CARGO_TARGET_DIR="$(web_target_dir)" \
   cargo clippy --locked --target wasm32-unknown-unknown --all-targets --quiet -- -D warnings)
-# The relaxed-SIMD worker binary builds only with its feature.
+# The relaxed-SIMD worker binary builds only with its feature; the threaded
+# worker's code (src/worker/pool.rs) only with `threads` (stable checks it:
+# only its real build needs nightly's std with atomics).
 (cd web && CARGO_TARGET_DIR="$(web_target_dir)" \
   cargo clippy --locked --target wasm32-unknown-unknown --bins --features relaxed-simd --quiet -- -D warnings)
+(cd web && CARGO_TARGET_DIR="$(web_target_dir)" \
+  cargo clippy --locked --target wasm32-unknown-unknown --bins --features threads,relaxed-simd --quiet -- -D warnings)
 # The fuzz targets are a workspace of their own too; stable clippy checks
 # them (only their build for libFuzzer needs nightly).
 step "clippy (fuzz targets)"

@@ -4,23 +4,27 @@
 //
 //   node tests/web/bench.mjs --dist dist --mapit target/release/mapit \
 //     --weights vitb.safetensors [--photos lund-03,lund-04,lund-05] [--threads 1,2] \
-//     [--workers relaxed,simd128] [--chromium /usr/bin/chromium]
+//     [--workers threads,relaxed,simd128] [--chromium /usr/bin/chromium]
 //
 // `--weights` is a full-size Mapper (ViT-B/14) file; scripts/bench-browser.sh
 // generates one with random values (`--example random_weights`), so nothing
 // is downloaded. The built app (`dist/`) is served here with its config's
 // weights pointing at that file, in headless Chromium without WebGPU: the
 // Mapper worker runs the CPU backend in wasm, once per build of the worker
-// in `--workers` (`relaxed`: Chromium's choice; `simd128`: the page made to
-// see no relaxed SIMD, as in Safari). For each bundled sample photo
-// the page predicts, the page's time (photo sent to the worker → prediction
-// back) is read from `window.mapitState.predictMs`; then `mapit predict`
-// runs on the very pixels and camera the page gave Mapper, once per thread
-// count in `--threads` (RAYON_NUM_THREADS), and its own "forward" figure is
+// in `--workers` (`threads`: Chromium's choice on a cross-origin isolated
+// page, relaxed SIMD with threads, once per thread count in `--threads`,
+// `?threads=N`; `relaxed`: its choice on a page that is not isolated, one
+// thread; `simd128`: the page made to see no relaxed SIMD, as in Safari,
+// one thread; `threads-simd128`: that on an isolated page, per thread
+// count). For each bundled
+// sample photo the page predicts, the page's time (photo sent to the worker
+// → prediction back) is read from `window.mapitState.predictMs`; then
+// `mapit predict` runs on the very pixels and camera the page gave Mapper
+// on as many threads (RAYON_NUM_THREADS), and its own "forward" figure is
 // read from its output. The page and `mapit` must agree within 1e-4 on
 // every probability. Printed: per photo the times and the load, then the
-// medians and the ratios page / native on one thread, each photo's page
-// time against the native run just after it.
+// medians and the ratios page / native at the same thread count, each
+// photo's page time against the native run just after it.
 
 import { spawnSync } from 'node:child_process';
 import fs from 'node:fs';
@@ -30,10 +34,10 @@ import path from 'node:path';
 
 import { chromium } from 'playwright-core';
 
-import { BASE_ARGS, TYPES, bytesOf, maxDiff, npyData, png, state, withoutRelaxedSimd } from './lib.mjs';
+import { BASE_ARGS, TYPES, bytesOf, headersFile, maxDiff, npyData, png, state, withoutRelaxedSimd } from './lib.mjs';
 
 function args(argv) {
-  const o = { chromium: '/usr/bin/chromium', photos: 'lund-03,lund-04,lund-05', threads: '1,2', workers: 'relaxed,simd128' };
+  const o = { chromium: '/usr/bin/chromium', photos: 'lund-03,lund-04,lund-05', threads: '1,2', workers: 'threads,relaxed,simd128' };
   for (let i = 2; i < argv.length; i++) o[argv[i].replace(/^--/, '')] = argv[++i];
   for (const k of ['dist', 'mapit', 'weights']) {
     if (!o[k]) throw new Error(`--${k} is required`);
@@ -45,12 +49,16 @@ const opts = args(process.argv);
 const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'mapit-web-bench-'));
 const WEIGHTS_PATH = '/bench/weights.safetensors';
 
-// dist/ as built, its config naming the benchmark's weights.
-function serve() {
+// dist/ as built, its config naming the benchmark's weights; with
+// `isolated`, as a host that reads dist/_headers (COOP/COEP) serves it.
+function serve(isolated) {
   const root = path.resolve(opts.dist);
   const config = { ...JSON.parse(fs.readFileSync(path.join(root, 'config.json'))), weights: `.${WEIGHTS_PATH}` };
+  const headers = isolated ? headersFile(root) : () => ({});
   const server = http.createServer((req, res) => {
     let p = decodeURIComponent(new URL(req.url, 'http://x').pathname);
+    const writeHead = res.writeHead.bind(res);
+    res.writeHead = (status, h) => writeHead(status, { ...headers(p), ...h });
     if (p === '/config.json') {
       res.writeHead(200, { 'content-type': 'application/json' });
       return res.end(JSON.stringify(config));
@@ -103,56 +111,66 @@ function machine() {
 
 const threads = opts.threads.split(',').map(Number);
 const photos = opts.photos.split(',');
-const workers = opts.workers.split(',');
-const { server, origin } = await serve();
+// Each run: a build of the worker at a thread count.
+const threaded = (w) => w.startsWith('threads');
+const runs = opts.workers.split(',').flatMap((w) => (threaded(w) ? threads.map((t) => ({ worker: w, t })) : [{ worker: w, t: 1 }]));
+const isolated = await serve(true);
+const plain = await serve(false);
 let failed = false;
 console.log(machine());
 
-// The page's time per photo with one build of the worker; the native
-// times and the probabilities' agreement on the same inputs, once.
-async function pageTimes(worker, rows) {
+// The page's time per photo with one build of the worker on `t` threads,
+// each followed by native mapit on the same input and thread count.
+async function pageTimes({ worker, t }, rows) {
   const ctx = await chromium.launchPersistentContext(fs.mkdtempSync(path.join(tmp, 'chromium-')), {
     executablePath: opts.chromium, headless: true,
-    args: [...BASE_ARGS, '--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1'],
+    // No WebGL: the page's map (MapLibre on software WebGL here) would
+    // draw on the page's thread, taking a core from the worker's threads.
+    args: [...BASE_ARGS, '--disable-3d-apis', '--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1'],
   });
   ctx.setDefaultTimeout(1800000);
+  const name = threaded(worker) ? `${worker} (${t})` : worker;
+  const simd128 = worker.endsWith('simd128');
   try {
     const page = await ctx.newPage();
     page.on('pageerror', (e) => { failed = true; console.log(`page error: ${e.message}`); });
-    if (worker === 'simd128') await withoutRelaxedSimd(page);
+    if (simd128) await withoutRelaxedSimd(page);
+    const url = threaded(worker) ? `${isolated.origin}/?threads=${t}` : `${plain.origin}/?isolate=0`;
     const times = [];
     for (const [n, id] of photos.entries()) {
-      if (n === 0) await page.goto(`${origin}/#image=${id}`);
+      if (n === 0) await page.goto(`${url}#image=${id}`);
       else await page.evaluate((i) => { location.hash = `image=${i}`; }, id);
       await page.waitForFunction((i) => (window.mapitState?.predictedFor || '').startsWith(`${i}@`) && window.mapitState.prob,
         id, { timeout: 1800000, polling: 200 });
       if (n === 0) {
         const note = await page.locator('#backend').textContent();
-        console.log(`${worker} worker (Chromium ${ctx.browser()?.version() ?? ''}): "${note}"`);
-        if ((await state(page, 'backend')) !== 'cpu' || (worker === 'simd128') === /relaxed/.test(note)) {
-          throw new Error(`the page did not run the ${worker} worker on the CPU`);
+        console.log(`${name} worker (Chromium ${ctx.browser()?.version() ?? ''}): "${note}"`);
+        if ((await state(page, 'backend')) !== 'cpu' || simd128 === /relaxed SIMD/.test(note) || (await state(page, 'threads')) !== t) {
+          throw new Error(`the page did not run the ${name} worker on the CPU`);
         }
       }
       times.push((await state(page, 'predictMs')) / 1000);
+      // Where the page's time went: each stage from its start to the next.
+      const stages = await state(page, 'stages');
+      const end = (await state(page, 'predictStart')) + (await state(page, 'predictMs'));
+      const split = (stages || []).map(([stage, at], i) => `${stage} ${(((stages[i + 1]?.[1] ?? end) - at) / 1000).toFixed(2)} s`).join(', ');
       const prob = await bytesOf(page, 'prob');
       // Native right after the page, on the same input: a change of load
       // on a shared machine then hits both sides of a ratio alike.
       const [w, h, fx, fy, cx, cy, roll, pitch] = await state(page, 'photoCamera');
       const input = { rgb: await bytesOf(page, 'photoRgb'), w, h, k: [fx, fy, cx, cy], roll, pitch };
-      rows[n] ||= { id, size: `${w}×${h}`, native: {}, dp: 0, ratio: {} };
-      for (const t of threads) {
-        const r = native(input, t);
-        (rows[n].native[t] ||= []).push(r.s);
-        rows[n].prob = r.prob;
-        if (t === threads[0]) rows[n].ratio[worker] = times[n] / r.s;
-      }
-      const d = maxDiff(prob, rows[n].prob);
+      rows[n] ||= { id, size: `${w}×${h}`, native: {}, dp: 0, ratio: {}, memory: 0 };
+      const r = native(input, t);
+      (rows[n].native[t] ||= []).push(r.s);
+      rows[n].ratio[name] = times[n] / r.s;
+      rows[n].memory = Math.max(rows[n].memory, await state(page, 'memoryBytes'));
+      const d = maxDiff(prob, r.prob);
       if (!(d <= 1e-4)) {
         failed = true;
-        console.log(`${id}: the ${worker} worker and mapit predict differ: max |Δp| = ${d}`);
+        console.log(`${id}: the ${name} worker and mapit predict differ: max |Δp| = ${d}`);
       }
       rows[n].dp = Math.max(rows[n].dp, d);
-      console.log(`  ${id} (${rows[n].size}): page ${times[n].toFixed(2)} s; native ${threads.map((t) => `${rows[n].native[t].at(-1).toFixed(2)} s on ${t}`).join(', ')}; load ${os.loadavg()[0].toFixed(2)}`);
+      console.log(`  ${id} (${rows[n].size}): page ${times[n].toFixed(2)} s (${split}); native ${r.s.toFixed(2)} s on ${t}; load ${os.loadavg()[0].toFixed(2)}`);
     }
     return times;
   } finally {
@@ -163,19 +181,24 @@ async function pageTimes(worker, rows) {
 const rows = [];
 const pages = {};
 try {
-  for (const w of workers) pages[w] = await pageTimes(w, rows);
+  for (const run of runs) pages[threaded(run.worker) ? `${run.worker} (${run.t})` : run.worker] = [await pageTimes(run, rows), run.t];
 } finally {
-  server.close();
+  isolated.server.close();
+  plain.server.close();
+  // Its browser profiles and `mapit predict` outputs: ~360 MB a run.
+  fs.rmSync(tmp, { recursive: true, force: true });
 }
 if (rows.length) {
   // The median over the photos: the page's first forward also pays for
   // growing the wasm memory and faulting its pages in.
-  const nat = Object.fromEntries(threads.map((t) => [t, median(rows.flatMap((r) => r.native[t]))]));
+  const ts = [...new Set(runs.map((r) => r.t))];
+  const nat = Object.fromEntries(ts.map((t) => [t, median(rows.flatMap((r) => r.native[t] || []))]));
   console.log(`max |Δp| page / mapit predict: ${Math.max(...rows.map((r) => r.dp)).toExponential(1)}`);
-  console.log(`medians: ${threads.map((t) => `native on ${t} thread(s) ${nat[t].toFixed(2)} s`).join('; ')}`);
-  for (const w of workers) {
-    const ratios = rows.map((r) => r.ratio[w]);
-    console.log(`  ${w} worker (1 thread) ${median(pages[w]).toFixed(2)} s; ratio to native on ${threads[0]} (each photo against the native run after it): `
+  console.log(`the worker's wasm memory after a prediction (its peak): ${(Math.max(...rows.map((r) => r.memory)) / 2 ** 20).toFixed(0)} MiB`);
+  console.log(`medians: ${ts.map((t) => `native on ${t} thread(s) ${nat[t].toFixed(2)} s`).join('; ')}`);
+  for (const [name, [times, t]] of Object.entries(pages)) {
+    const ratios = rows.map((r) => r.ratio[name]);
+    console.log(`  ${name} worker on ${t} thread(s) ${median(times).toFixed(2)} s; ratio to native on ${t} (each photo against the native run after it): `
       + `median ${median(ratios).toFixed(2)}, min ${Math.min(...ratios).toFixed(2)}`);
   }
 }

@@ -6,7 +6,9 @@
 //     --checkpoint crates/mapper/tests/golden/weights_trained.ckpt \
 //     [--legacy crates/mapper/tests/golden/weights_legacy.ckpt] [--out DIR] [--chromium /usr/bin/chromium]
 //
-// The built app (`dist/`) is served by a small static server here; the
+// The built app (`dist/`) is served by a small static server here, with
+// the COOP/COEP headers of dist/_headers (every step runs cross-origin
+// isolated, as on a host that reads that file); the
 // services it talks to — Mapillary's Graph API, tiles and image CDN,
 // Overpass, Nominatim — are answered by `mapit fixtures serve` on another
 // origin (so CORS is exercised as in production). The test model's weights
@@ -37,14 +39,19 @@
 //  3. WebGPU unavailable (Chromium without --enable-unsafe-webgpu): the CPU
 //     fallback predicts the same pair, says so, and agrees with WebGPU
 //     (max |Δp| ≤ 1e-4); both run in the Mapper worker, so during a CPU
-//     prediction the page has no long task over 200 ms; the relaxed-SIMD
-//     worker runs here, and where WebAssembly rejects relaxed SIMD the
+//     prediction the page has no long task over 200 ms; the threaded
+//     relaxed-SIMD worker runs here on navigator.hardwareConcurrency
+//     threads, and where WebAssembly rejects relaxed SIMD the threaded
 //     SIMD128 worker gives the same probabilities as `mapit predict`;
+//     from a host without headers the single-thread relaxed-SIMD worker
+//     does too and the note says why, and with the app's service worker
+//     (isolate.js) the page reloads isolated and gets its threads;
 //     Cancel stops a prediction and Mapper restarts in a new worker;
 //  4. errors: a malformed token, a revoked token, a rate limit, no images
 //     nearby, Overpass busy, a place not found, weights missing — each shows
 //     its message and the app still works afterwards;
-//  5. budgets: wasm + JS gzipped (≤ 3 MB) and the page's own render times
+//  5. budgets: wasm + JS gzipped, the page and its largest worker build
+//     (≤ 3 MB; four worker builds), and the page's own render times
 //     (reported; the 50 ms budget is printed, not asserted).
 // Screenshots (laptop and phone layouts) go to --out.
 
@@ -55,7 +62,7 @@ import os from 'node:os';
 import path from 'node:path';
 import zlib from 'node:zlib';
 
-import { BASE_ARGS, TYPES, bytesOf, maxDiff, npyData, png, state, withoutRelaxedSimd } from './lib.mjs';
+import { BASE_ARGS, TYPES, bytesOf, headersFile, maxDiff, npyData, png, state, withoutRelaxedSimd } from './lib.mjs';
 import { chromium } from 'playwright-core';
 
 const WEBGPU = '--enable-unsafe-webgpu';
@@ -125,11 +132,17 @@ const sentBytes = async (base) => (await (await fetch(`${base}/_control/bytes`))
 
 // ---------------------------------------------------------- static server
 
+// dist/ as a host that reads dist/_headers serves it (COOP/COEP: the page
+// is cross-origin isolated), or, with `state.plainHost`, as one that sends
+// no headers of its own (GitHub Pages: the app's service worker adds them).
 function startStatic(state) {
   const root = path.resolve(opts.dist);
+  const headers = headersFile(root);
   const server = http.createServer((req, res) => {
     const url = new URL(req.url, 'http://x');
     let p = decodeURIComponent(url.pathname);
+    const writeHead = res.writeHead.bind(res);
+    res.writeHead = (status, h) => writeHead(status, { ...(state.plainHost ? {} : headers(p)), ...h });
     if (p === '/config.json' && state.config) {
       res.writeHead(200, { 'content-type': 'application/json' });
       return res.end(JSON.stringify(state.config));
@@ -720,6 +733,37 @@ async function longTasks(page) {
   return { ...r, worst: Math.max(0, ...r.during.map(([, d]) => d)) };
 }
 
+// dist/ from a host that sends no headers of its own (GitHub Pages): the
+// page is not cross-origin isolated, so without its service worker
+// (`?isolate=0`) Mapper runs the single-thread relaxed-SIMD worker; with it
+// the page reloads once, isolated, and gets its threads.
+async function plainHost(origin, shared) {
+  const { server: bare, origin: plainOrigin } = await startStatic(Object.create(shared, { plainHost: { value: true } }));
+  const ctx = await launch([]);
+  try {
+    const page = await ctx.newPage();
+    await page.goto(`${plainOrigin}/?isolate=0#image=lund-03`);
+    check(await waitFor(page, () => (window.mapitState?.predictedFor || '').startsWith('lund-03@'), null, 'prediction, plain host', 300000),
+      'served without COOP/COEP (and no service worker), the sample photo is predicted on the CPU');
+    const note = await page.locator('#backend').textContent();
+    check(await page.evaluate(() => self.crossOriginIsolated) === false && (await state(page, 'threads')) === 1
+      && /with relaxed SIMD, on one thread/.test(note) && /threads need a cross-origin isolated page/.test(note),
+    `…by the single-thread relaxed-SIMD worker, and the note says why: "${note}"`);
+    await predictionMatchesCli(page, opts.weights, 'sample photo, single-thread worker');
+    // The service worker (isolate.js) adds the headers; boot.js reloads once.
+    const p2 = await ctx.newPage();
+    await p2.goto(`${plainOrigin}/#image=lund-03`);
+    check(await waitFor(p2, () => self.crossOriginIsolated && (window.mapitState?.predictedFor || '').startsWith('lund-03@'), null, 'isolated by the service worker', 300000),
+      'the app\'s service worker makes the page cross-origin isolated on a host that sends no headers');
+    const want = Math.min(await p2.evaluate(() => navigator.hardwareConcurrency), 8);
+    check((await state(p2, 'threads')) === want, `…and the CPU backend gets its ${want} thread(s): "${await p2.locator('#backend').textContent()}"`);
+    await predictionMatchesCli(p2, opts.weights, 'sample photo, threads through the service worker');
+  } finally {
+    await ctx.close();
+    bare.close();
+  }
+}
+
 async function cpuFallback(origin, shared) {
   log('3. WebGPU unavailable: the CPU fallback, in the worker');
   const ctx = await launch([]);
@@ -733,6 +777,15 @@ async function cpuFallback(origin, shared) {
   check(await waitFor(page, (id) => window.mapitState && window.mapitState.photoId === id && window.mapitState.prob, shared.pairId, 'CPU prediction', 300000),
     'a prediction appears without WebGPU');
   check((await state(page, 'backend')) === 'cpu', `…on the CPU, and the page says so: "${await page.locator('#backend').textContent()}"`);
+  // Served with dist/_headers' COOP/COEP, the page is cross-origin
+  // isolated and runs the worker's threaded build, on as many threads as
+  // the browser reports (capped at 8).
+  const cores = await page.evaluate(() => navigator.hardwareConcurrency);
+  const want = Math.min(cores, 8);
+  check(await page.evaluate(() => self.crossOriginIsolated) === true, 'the page is cross-origin isolated (COOP/COEP from dist/_headers)');
+  check((await state(page, 'threads')) === want && (want === 1 || new RegExp(`on ${want} threads`).test(await page.locator('#backend').textContent())),
+    `…and the CPU backend runs on ${await state(page, 'threads')} thread(s) of ${cores} reported`);
+  log(`  info: the worker's wasm memory after the prediction: ${((await state(page, 'memoryBytes')) / 2 ** 20).toFixed(0)} MiB`);
   const cpu = new Float32Array((await bytesOf(page, 'prob')).buffer.slice(0));
   const gpu = new Float32Array(shared.gpuProb.buffer.slice(shared.gpuProb.byteOffset, shared.gpuProb.byteOffset + shared.gpuProb.length));
   let max = 0;
@@ -773,15 +826,28 @@ async function cpuFallback(origin, shared) {
   check(await waitFor(p3, () => (window.mapitState?.predictedFor || '').startsWith('lund-03@'), null, 'prediction without relaxed SIMD', 300000),
     'without relaxed SIMD the sample photo is predicted on the CPU');
   const note = await p3.locator('#backend').textContent();
-  check(/with SIMD/.test(note) && !/relaxed/.test(note), `…by the SIMD128 worker: "${note}"`);
+  check(/with SIMD/.test(note) && !/relaxed/.test(note) && (await state(p3, 'threads')) === want,
+    `…by the threaded SIMD128 worker, on ${want} thread(s): "${note}"`);
   await predictionMatchesCli(p3, opts.weights, 'sample photo, SIMD128 worker');
   await plain.close();
+  await plainHost(origin, shared);
   // Cancel: the worker stops, a new one gets the weights from the cache.
+  // The test model's prediction takes ~250 ms on two threads, less than a
+  // round trip to click from here: the page clicks Cancel itself the
+  // moment the button appears.
   let cancelled = false;
   for (const id of ['lund-04', 'lund-05', 'lund-06']) {
+    await page.evaluate(() => {
+      const seen = new MutationObserver(() => {
+        const b = document.querySelector('#predict-cancel');
+        if (b) {
+          seen.disconnect();
+          b.click();
+        }
+      });
+      seen.observe(document.body, { childList: true, subtree: true });
+    });
     await page.evaluate((i) => { location.hash = `image=${i}`; }, id);
-    await page.locator('#predict-cancel').waitFor({ timeout: 120000 });
-    await page.locator('#predict-cancel').click().catch(() => {});
     if (await waitFor(page, () => /Cancelled/.test(document.querySelector('#pred-text')?.textContent || ''), null, 'cancelled', 5000)) {
       cancelled = true;
       break;
@@ -869,13 +935,22 @@ function budgets(shared) {
     for (const d of fs.readdirSync(snippets)) for (const f of fs.readdirSync(path.join(snippets, d))) files.push(path.join(snippets, d, f));
   }
   files.push(path.join(dist, 'maplibre-gl/maplibre-gl.js'));
-  let gz = 0;
+  // A visitor loads the page and one build of the Mapper worker (NAME.js,
+  // NAME_bg.wasm, NAME_loader.js; the threaded ones with mapit-thread.js):
+  // the budget counts the largest build.
+  let page = 0;
+  const builds = {};
   for (const f of files) {
     const n = zlib.gzipSync(fs.readFileSync(f), { level: 9 }).length;
     log(`  info ${path.relative(dist, f)}: ${fs.statSync(f).size} B, ${n} B gzipped`);
-    gz += n;
+    const build = path.basename(f).match(/^(mapit-worker[\w-]*?)(_bg\.wasm|_loader\.js|\.js)$/);
+    if (build) builds[build[1]] = (builds[build[1]] || 0) + n;
+    else page += n;
   }
-  check(gz <= 3 * 1024 * 1024, `wasm + JS gzipped, MapLibre included: ${gz} B (budget 3 MiB)`);
+  const [worst, worker] = Object.entries(builds).sort((a, b) => b[1] - a[1])[0] || ['none', 0];
+  const gz = page + worker;
+  check(Object.keys(builds).length === 4, `four builds of the Mapper worker: ${Object.keys(builds).join(', ')}`);
+  check(gz <= 3 * 1024 * 1024, `wasm + JS gzipped, MapLibre and the largest worker (${worst}) included: ${gz} B (budget 3 MiB)`);
   if (shared.renderMs) {
     const t = shared.renderMs;
     log(`  info render time: median ${t[Math.floor(t.length / 2)].toFixed(1)} ms, max ${t[t.length - 1].toFixed(1)} ms (budget 50 ms; measured, not asserted)`);
@@ -901,6 +976,8 @@ try {
 } finally {
   proc.kill();
   server.close();
+  // Its browser profiles and `mapit` outputs: ~140 MB a run.
+  fs.rmSync(tmp, { recursive: true, force: true });
 }
 log(failures ? `${failures} check(s) failed; screenshots in ${opts.out}` : `all checks passed; screenshots in ${opts.out}`);
 process.exit(failures ? 1 : 0);

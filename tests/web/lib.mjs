@@ -16,6 +16,23 @@ export const BASE_ARGS = [
 export const TYPES = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.css': 'text/css',
   '.json': 'application/json', '.pbf': 'application/octet-stream', '.jpg': 'image/jpeg', '.png': 'image/png' };
 
+// The headers dist/_headers (web/_headers) gives a path, as a host that
+// reads the file sends them: `(path) => ({ name: value, ... })`.
+export function headersFile(dist) {
+  const rules = [];
+  for (const line of fs.readFileSync(`${dist}/_headers`, 'utf8').split('\n')) {
+    if (line.startsWith('/')) {
+      const glob = line.trim().replace(/[.+?^${}()|[\]\\]/g, '\\$&').replace(/\*/g, '.*');
+      rules.push({ re: new RegExp(`^${glob}$`), set: {} });
+    } else if (/^\s+\S/.test(line) && rules.length && line.includes(':')) {
+      const i = line.indexOf(':');
+      rules.at(-1).set[line.slice(0, i).trim().toLowerCase()] = line.slice(i + 1).trim();
+    }
+  }
+  if (!rules.length) throw new Error(`${dist}/_headers has no rules`);
+  return (p) => Object.assign({}, ...rules.filter((r) => r.re.test(p)).map((r) => r.set));
+}
+
 // The data of a `.npy` file `mapit` wrote (its header skipped).
 export function npyData(file) {
   const b = fs.readFileSync(file);

@@ -8,7 +8,9 @@
 # Debian, installed by tests/run.sh): trunk 0.21.14 (~11 min cold on 2
 # cores with their own release profiles; scripts/web-tools.sh builds them
 # faster) and wasm-bindgen-cli 0.2.130 (it must equal web/Cargo.toml's
-# pin), both from crates.io into ~/.cargo/bin; playwright-core from npm.
+# pin), both from crates.io into ~/.cargo/bin; the pinned nightly with
+# rust-src for the worker's threaded build (scripts/threaded-worker.sh, run
+# by trunk as its post_build hook); playwright-core from npm.
 # Needs the `mapit` binary with the `fixtures` feature: $MAPIT_BIN, which
 # tests/run.sh exports after its one workspace build; run alone, this
 # script builds it. The app's lints run with the other lint gates in
@@ -20,6 +22,7 @@ export PATH="$HOME/.cargo/bin:$PATH"
 . scripts/web-tools.sh
 . scripts/target-dirs.sh
 web_tools_install
+bash scripts/threaded-worker.sh --install
 npm ci --prefix tests/web --no-audit --no-fund --loglevel=error
 
 # The e2e test drives `mapit fixtures serve`, which only builds with the

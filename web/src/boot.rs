@@ -127,6 +127,7 @@ pub(crate) fn follow_hash(ui: Ui) {
     // The address is the truth now: what it no longer names is dropped.
     ui.view.set(ViewState {
         cpu: cur.cpu,
+        threads: cur.threads,
         ..v.clone()
     });
     if let Some((lat, lon, zoom)) = v.map.filter(|m| Some(*m) != cur.map) {

@@ -2,7 +2,8 @@
 //! map (`map=zoom/lat/lon`), the photo (`image=id`) or a free pose
 //! (`at=lat,lon,heading`, with `fov=degrees` when the pose is a visitor's
 //! own photo's: the address reopens the pose, never the photo), and the
-//! style. `?cpu` turns WebGPU off.
+//! style. `?cpu` turns WebGPU off; `?threads=N` sets the CPU backend's
+//! threads in the threaded build (the benchmark's one-thread runs).
 
 /// What the URL says.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -18,6 +19,8 @@ pub struct ViewState {
     pub style: Option<String>,
     /// Run Mapper on the CPU even where WebGPU exists.
     pub cpu: bool,
+    /// The CPU backend's threads (1 to 64), where the build has threads.
+    pub threads: Option<usize>,
 }
 
 fn numbers(s: &str, sep: char) -> Option<Vec<f64>> {
@@ -35,11 +38,13 @@ fn plain(s: &str) -> bool {
 
 /// Parses a hash (without `#`); unknown or malformed parts are ignored.
 pub fn parse(hash: &str, query: &str) -> ViewState {
+    let query = || query.trim_start_matches('?').split('&');
     let mut v = ViewState {
-        cpu: query
-            .trim_start_matches('?')
-            .split('&')
-            .any(|kv| kv == "cpu" || kv == "cpu=1"),
+        cpu: query().any(|kv| kv == "cpu" || kv == "cpu=1"),
+        threads: query()
+            .filter_map(|kv| kv.strip_prefix("threads="))
+            .filter_map(|n| n.parse::<usize>().ok())
+            .find(|n| (1..=64).contains(n)),
         ..ViewState::default()
     };
     for kv in hash.trim_start_matches('#').split('&') {
@@ -134,6 +139,7 @@ mod tests {
             fov: None,
             style: Some("mia-2024".into()),
             cpu: false,
+            threads: None,
         };
         assert_eq!(parse(&format(&v), ""), v);
         let own = ViewState {
@@ -150,6 +156,10 @@ mod tests {
         assert_eq!(j.at, Some((1.0, 2.0, 10.0)));
         assert_eq!(j.style, None);
         assert!(j.cpu);
+        assert_eq!(j.threads, None);
+        assert_eq!(parse("", "?threads=2&cpu").threads, Some(2));
+        assert_eq!(parse("", "?threads=0").threads, None);
+        assert_eq!(parse("", "?threads=x&threads=65").threads, None);
     }
 
     #[test]

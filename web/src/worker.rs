@@ -18,11 +18,15 @@
 //! message loop: load, predict), `backend` (WebGPU or the CPU, and the
 //! note that says which and why), `on_page` (the page's side: start,
 //! requests and their answers, cancel), `script` (which of the worker's
-//! two builds, SIMD128 or relaxed SIMD, this browser runs).
+//! three builds, SIMD128, relaxed SIMD or relaxed SIMD with threads, this
+//! browser runs), `pool` (the threaded build's Web Workers as rayon's
+//! thread pool).
 
 mod backend;
 mod in_worker;
 mod on_page;
+#[cfg(feature = "threads")]
+mod pool;
 mod protocol;
 mod script;
 

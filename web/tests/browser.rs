@@ -143,6 +143,7 @@ fn the_view_goes_to_the_address_bar_and_back() {
         fov: None,
         style: Some("mia-2024".into()),
         cpu: false,
+        threads: None,
     };
     state::write(&v);
     let hash = web_sys::window().unwrap().location().hash().unwrap();

@@ -69,7 +69,9 @@ pub struct SiteArgs {
     pub tiles_url: String,
     /// The built browser app (trunk's `dist/` folder) to copy into the
     /// site's `app/`, so every sample page's "open in the app" link works
-    /// wherever the site is hosted.
+    /// wherever the site is hosted. Its `_headers` (COOP/COEP, for the
+    /// model's threads) is also written at the site's root for `/app/*`,
+    /// for hosts that read one; elsewhere the app's service worker adds them.
     #[arg(long, value_name = "DIR")]
     pub app: Option<PathBuf>,
     /// Where "open in the app" links go instead, relative to the site root
@@ -274,7 +276,9 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
     }
     let pages_written = out.written();
     if let Some(app) = &args.app {
-        out.copy_app(app)?;
+        if let Some(w) = out.copy_app(app)? {
+            eprintln!("warning: {w}");
+        }
     }
     totals.removed += out.remove_stale()?;
     out.save_state(&state)?;

@@ -647,6 +647,9 @@ fn fake_app(root: &Path) -> PathBuf {
     .unwrap();
     std::fs::write(app.join("mapit-web-1a2b.js"), b"export default 1;\n").unwrap();
     std::fs::write(app.join("sample/lund.json"), b"{}\n").unwrap();
+    // The app's own headers file, as trunk copies it into dist/.
+    let headers = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../web/_headers");
+    std::fs::copy(headers, app.join("_headers")).unwrap();
     app
 }
 
@@ -694,6 +697,21 @@ fn app_copied_into_the_site_is_linked_and_nothing_is_broken() {
         let link = format!(r#"<a class="app-link" href="../../app/index.html#image={id}">"#);
         assert!(page.contains(&link), "{page}");
     }
+    // The app's COOP/COEP for hosts that read a `_headers` file: at the
+    // site's root, for the app's folder only.
+    let headers = std::fs::read_to_string(out.join("_headers")).unwrap();
+    let rule = headers
+        .lines()
+        .skip_while(|l| *l != "/app/*")
+        .collect::<Vec<_>>();
+    assert!(
+        rule.contains(&"  Cross-Origin-Opener-Policy: same-origin")
+            && rule
+                .iter()
+                .any(|l| l.starts_with("  Cross-Origin-Embedder-Policy: ")),
+        "{headers}"
+    );
+    assert!(!headers.lines().any(|l| l == "/*"), "{headers}");
     assert_eq!(broken_links(&out), Vec::<String>::new());
 
     // An absolute --app-url wins over the copied app for the link.
@@ -711,9 +729,23 @@ fn app_copied_into_the_site_is_linked_and_nothing_is_broken() {
     let o = run(&[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!out.join("app").exists(), "the earlier app is swept");
+    assert!(!out.join("_headers").exists(), "its headers too");
     let page = std::fs::read_to_string(out.join("samples/lund/11.html")).unwrap();
     assert!(!page.contains("app-link"));
     assert_eq!(broken_links(&out), Vec::<String>::new());
+
+    // A host's own `_headers` is never overwritten nor swept.
+    let own = "/*\n  X-Frame-Options: DENY\n";
+    std::fs::write(out.join("_headers"), own).unwrap();
+    let o = run(&["--app", app.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.success() && err.contains("is not mapit's"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(out.join("_headers")).unwrap(), own);
+    assert!(run(&[]).status.success());
+    assert_eq!(std::fs::read_to_string(out.join("_headers")).unwrap(), own);
 
     // Not an app folder: refused, naming it, and nothing is written.
     let empty = root.join("not-an-app");

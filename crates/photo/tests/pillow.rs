@@ -27,11 +27,27 @@ fn pillow(args: &[&str]) -> String {
     String::from_utf8(o.stdout).unwrap()
 }
 
-fn tmp(name: &str) -> PathBuf {
+/// A scratch folder, removed when the test ends (pass or fail): the
+/// decoded pixels alone are 134 MB.
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn join(&self, p: impl AsRef<Path>) -> PathBuf {
+        self.0.join(p)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn tmp(name: &str) -> Scratch {
     let d = std::env::temp_dir().join(format!("mapit-photo-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    d
+    Scratch(d)
 }
 
 fn read(p: &Path) -> Vec<u8> {
@@ -71,7 +87,7 @@ fn every_fixture_photo_decodes_to_pillows_pixels() {
         .map(|(name, size)| (mapit_fixtures::path(&name), size))
         .unzip();
     let dir = tmp("pixels");
-    let mut args = vec!["pixels", dir.to_str().unwrap()];
+    let mut args = vec!["pixels", dir.0.to_str().unwrap()];
     args.extend(names.iter().map(|p| p.to_str().unwrap()));
     pillow(&args);
     let mut worst = (0.0f64, 0u8);

@@ -56,6 +56,7 @@
 //! data/points-<place>/<n>.js          a big place's point tiles
 //! assets/site.css, assets/map.js, assets/vendor/maplibre-gl/…
 //! app/…                               the browser app, where `mapit site --app` copies it in
+//! _headers                            with the app: its COOP/COEP for `/app/*` (Netlify, Cloudflare Pages)
 //! .mapit-site, .mapit-site-state.json the ownership marker, what the last run made
 //! ```
 #![warn(missing_docs)]

@@ -8,7 +8,7 @@ use std::rc::Rc;
 use leptos::prelude::*;
 use mapit_core::metrics::{self, Scores};
 use mapit_core::BevClass;
-use wasm_bindgen::JsValue;
+use wasm_bindgen::{JsCast, JsValue};
 
 use crate::app::{expose, now, with, PredState, Ui, WeightsSource, WeightsState};
 use crate::worker::{Mapper, OnProgress, OnStage, Source};
@@ -60,6 +60,8 @@ pub(crate) fn run_prediction(ui: Ui) {
     leptos::task::spawn_local(async move {
         let t0 = now();
         expose("predictStart", &JsValue::from_f64(t0));
+        // When each stage began (the benchmark's split of the time).
+        expose("stages", &js_sys::Array::new().into());
         let result = model
             .predict(&input, &|id| with(|h| h.prediction_id = id))
             .await;
@@ -82,6 +84,8 @@ pub(crate) fn run_prediction(ui: Ui) {
                     &JsValue::from_str(&model.loaded.weight_storage),
                 );
                 expose("predictMs", &JsValue::from_f64(ms));
+                expose("threads", &JsValue::from_f64(model.loaded.threads as f64));
+                expose("memoryBytes", &JsValue::from_f64(p.memory as f64));
                 // Which photo and camera this prediction is for (a new field
                 // of view makes a new one).
                 if let Some((id, fov)) = with(|h| h.photo.as_ref().map(|p| (p.id.clone(), p.fov())))
@@ -172,6 +176,17 @@ pub(crate) async fn use_weights(ui: Ui, bytes: js_sys::Uint8Array, source: &str,
     start_mapper(ui, Source::Bytes(bytes), source, Some(origin)).await;
 }
 
+/// Adds `[stage, time]` to `window.mapitState.stages`.
+fn record_stage(stage: &str) {
+    let stages = web_sys::window()
+        .and_then(|w| js_sys::Reflect::get(&w, &"mapitState".into()).ok())
+        .and_then(|s| js_sys::Reflect::get(&s, &"stages".into()).ok())
+        .and_then(|a| a.dyn_into::<js_sys::Array>().ok());
+    if let Some(a) = stages {
+        a.push(&js_sys::Array::of2(&stage.into(), &JsValue::from_f64(now())).into());
+    }
+}
+
 /// Starts the Mapper worker with `weights` (the worker downloads a URL
 /// itself, reporting progress), then predicts the current photo.
 async fn start_mapper(ui: Ui, weights: Source, source: &str, origin: Option<&str>) {
@@ -186,6 +201,7 @@ async fn start_mapper(ui: Ui, weights: Source, source: &str, origin: Option<&str
         } else if with(|h| h.prediction_id) == id
             && matches!(ui.prediction.get_untracked(), PredState::Running(_))
         {
+            record_stage(&stage);
             ui.prediction.set(PredState::Running(stage));
         }
     });
@@ -198,6 +214,7 @@ async fn start_mapper(ui: Ui, weights: Source, source: &str, origin: Option<&str
         weights,
         source,
         ui.force_cpu.get_untracked(),
+        ui.view.get_untracked().threads,
         on_stage,
         on_progress,
     )

@@ -63,11 +63,13 @@ pub(super) async fn open_device(force_cpu: bool) -> Result<(api::Device, api::Qu
 }
 
 /// WebGPU on `device` when there is one and the model starts on it, else
-/// the CPU backend, with the note the page shows.
+/// the CPU backend (on `threads` threads where the build has them), with
+/// the note the page shows and the CPU's thread count.
 pub(super) async fn start(
     weights: &Weights,
     device: Result<(api::Device, api::Queue), String>,
-) -> (Backend, String) {
+    threads: Option<usize>,
+) -> (Backend, String, usize) {
     let why_cpu = match device {
         Err(why) => why,
         Ok((device, queue)) => {
@@ -96,17 +98,19 @@ pub(super) async fn start(
                         format!(
                             "Running on the GPU through WebGPU ({name}), in a Web Worker; {kept}."
                         ),
+                        1,
                     );
                 }
                 Err(e) => format!("WebGPU could not start ({e})"),
             }
         }
     };
+    let (n, on) = cpu_threads(threads).await;
     (
         Backend::Cpu(Box::new(CpuBackend::new(weights))),
         format!(
-            "Running on the CPU in WebAssembly{}, in a Web Worker (the page stays responsive, \
-             but single-threaded and much slower): {why_cpu}.",
+            "Running on the CPU in WebAssembly{}, {on}, in a Web Worker (the page stays \
+             responsive, but the GPU is much faster): {why_cpu}.",
             if cfg!(feature = "relaxed-simd") {
                 " with relaxed SIMD"
             } else if cfg!(target_feature = "simd128") {
@@ -115,5 +119,26 @@ pub(super) async fn start(
                 ""
             }
         ),
+        n,
     )
+}
+
+/// The CPU backend's thread pool, and how the note says it.
+#[cfg(feature = "threads")]
+async fn cpu_threads(wanted: Option<usize>) -> (usize, String) {
+    let n = wanted
+        .unwrap_or_else(super::pool::available)
+        .clamp(1, super::pool::MAX_THREADS);
+    match super::pool::start(n).await {
+        (1, None) => (1, "on one thread".into()),
+        (n, None) => (n, format!("on {n} threads")),
+        (n, Some(why)) => (n, format!("on {n} thread(s) ({why})")),
+    }
+}
+
+/// The build without threads (no shared memory: the page is not
+/// cross-origin isolated, or the threaded build is missing).
+#[cfg(not(feature = "threads"))]
+async fn cpu_threads(_: Option<usize>) -> (usize, String) {
+    (1, "on one thread".into())
 }

@@ -40,7 +40,7 @@ fn failed(id: u64, message: String) {
     post(FromWorker::Failed { id, message });
 }
 
-async fn load(from: WeightsFrom, source: String, force_cpu: bool) {
+async fn load(from: WeightsFrom, source: String, force_cpu: bool, threads: Option<usize>) {
     // The device comes first: whether it reads f16 decides what a download
     // is converted to.
     let device = backend::open_device(force_cpu).await;
@@ -78,7 +78,7 @@ async fn load(from: WeightsFrom, source: String, force_cpu: bool) {
     };
     let c = weights.config().clone();
     stage(LOADING, "starting the backend");
-    let (backend, mut note) = backend::start(&weights, device).await;
+    let (backend, mut note, threads) = backend::start(&weights, device, threads).await;
     drop(weights);
     if let Some(w) = warning {
         note = format!("{note} Warning: {w}.");
@@ -93,6 +93,7 @@ async fn load(from: WeightsFrom, source: String, force_cpu: bool) {
         size,
         from_cache,
         weight_storage: storage.into(),
+        threads,
     }));
 }
 
@@ -122,10 +123,21 @@ async fn predict(id: u64, camera: ModelCamera, image: Float32Array) {
                 shape: p.probabilities.shape().to_vec(),
                 probabilities: Moved(Float32Array::from(p.probabilities.data())),
                 valid: Moved(Uint8Array::from(valid.as_slice())),
+                memory: memory_bytes(),
             }));
         }
         Err(m) => failed(id, m),
     }
+}
+
+/// The size of this worker's wasm memory.
+fn memory_bytes() -> u64 {
+    let memory: js_sys::WebAssembly::Memory = wasm_bindgen::memory().unchecked_into();
+    // A SharedArrayBuffer in the threaded build, an ArrayBuffer otherwise.
+    js_sys::Reflect::get(&memory.buffer(), &"byteLength".into())
+        .ok()
+        .and_then(|v| v.as_f64())
+        .unwrap_or(0.0) as u64
 }
 
 /// The worker's entry point: answers the page's messages one at a time
@@ -139,7 +151,8 @@ pub fn run() {
                     weights,
                     source,
                     cpu,
-                }) => wasm_bindgen_futures::spawn_local(load(weights, source, cpu)),
+                    threads,
+                }) => wasm_bindgen_futures::spawn_local(load(weights, source, cpu, threads)),
                 Ok(ToWorker::Predict { id, camera, image }) => {
                     wasm_bindgen_futures::spawn_local(predict(id, camera, image.0))
                 }

@@ -114,42 +114,66 @@ const OUT_OF_TURN: &str = "The Mapper worker answered out of turn.";
 pub struct Predicted {
     pub probabilities: Tensor,
     pub valid: Vec<bool>,
+    /// The worker's wasm memory after the pass (its peak), in bytes.
+    pub memory: u64,
 }
 
 impl Mapper {
     /// Starts a worker and loads the weights into it; `on_stage` hears the
     /// loading and prediction stages (`0` while loading, else the
     /// prediction's id), `on_progress` the download's bytes.
+    /// `threads`: the CPU backend's thread count in the threaded build
+    /// (`None`: the browser's). The first of the builds this browser can
+    /// run that starts is the one used (`super::script`).
     pub async fn start(
         weights: Source,
         source: &str,
         force_cpu: bool,
+        threads: Option<usize>,
         on_stage: OnStage,
         on_progress: OnProgress,
     ) -> Result<Mapper, String> {
-        let url = super::script::url();
-        let worker = web_sys::Worker::new(url)
-            .map_err(|e| format!("The Mapper worker ({url}) could not start: {}", js_text(e)))?;
         let state = Rc::new(RefCell::new(Shared {
             next_id: 1,
             on_stage: Some(on_stage),
             on_progress: Some(on_progress),
             ..Shared::default()
         }));
-        STARTING.with(|s| *s.borrow_mut() = Some((worker.clone(), state.clone())));
-        let started = Self::load(worker, state, weights, source, force_cpu).await;
+        let urls = super::script::urls();
+        let mut started = Err(String::new());
+        for (i, url) in urls.iter().enumerate() {
+            let worker = web_sys::Worker::new(url).map_err(|e| {
+                format!("The Mapper worker ({url}) could not start: {}", js_text(e))
+            })?;
+            STARTING.with(|s| *s.borrow_mut() = Some((worker.clone(), state.clone())));
+            started = Self::listen(&worker, &state).await.map(|()| (worker, *url));
+            let cancelled = STARTING.with(|s| s.borrow().is_none());
+            // A build this site lacks (its script missing) fails here,
+            // before any request: the next one is tried.
+            if started.is_ok() || cancelled || i + 1 == urls.len() {
+                break;
+            }
+        }
+        let started = match started {
+            Ok((worker, url)) => Self::load(worker, state, weights, source, force_cpu, threads)
+                .await
+                .map(|mut m| {
+                    if let Some(why) = super::script::why_one_thread(url) {
+                        if m.loaded.backend == "cpu" {
+                            m.loaded.note = format!("{} One thread: {why}.", m.loaded.note);
+                        }
+                    }
+                    m
+                }),
+            Err(e) => Err(e),
+        };
         // Done starting (or cancelled): nothing left to cancel here.
         STARTING.with(|s| s.borrow_mut().take());
         started
     }
 
-    async fn load(
-        worker: web_sys::Worker,
-        state: Rc<RefCell<Shared>>,
-        weights: Source,
-        source: &str,
-        force_cpu: bool,
-    ) -> Result<Mapper, String> {
+    /// Hears `worker`'s messages and errors, and waits until it listens.
+    async fn listen(worker: &web_sys::Worker, state: &Rc<RefCell<Shared>>) -> Result<(), String> {
         let s = state.clone();
         let on_message =
             Closure::<dyn FnMut(web_sys::MessageEvent)>::new(move |e: web_sys::MessageEvent| {
@@ -173,10 +197,21 @@ impl Mapper {
 
         // A message the worker's wasm is not yet listening for is lost:
         // wait until it says it is.
-        if let Err(e) = request(&state, STARTED, || Ok(())).await {
+        if let Err(e) = request(state, STARTED, || Ok(())).await {
             worker.terminate();
             return Err(e);
         }
+        Ok(())
+    }
+
+    async fn load(
+        worker: web_sys::Worker,
+        state: Rc<RefCell<Shared>>,
+        weights: Source,
+        source: &str,
+        force_cpu: bool,
+        threads: Option<usize>,
+    ) -> Result<Mapper, String> {
         let load = ToWorker::Load {
             weights: match weights {
                 Source::Bytes(b) => WeightsFrom::Bytes(Moved(b)),
@@ -184,6 +219,7 @@ impl Mapper {
             },
             source: source.to_string(),
             cpu: force_cpu,
+            threads,
         };
         let loaded = match request(&state, LOADING, || load.post(&worker)).await {
             Ok(FromWorker::Ready(l)) => l,
@@ -225,6 +261,7 @@ impl Mapper {
             shape,
             probabilities,
             valid,
+            memory,
             ..
         } = match request(&self.state, n, || msg.post(&self.worker)).await? {
             FromWorker::Done(d) => d,
@@ -235,6 +272,7 @@ impl Mapper {
         Ok(Predicted {
             probabilities,
             valid: valid.0.to_vec().into_iter().map(|v| v != 0).collect(),
+            memory,
         })
     }
 

@@ -33,6 +33,9 @@ pub enum ToWorker {
         source: String,
         /// The CPU backend even where WebGPU is offered (`?cpu`).
         cpu: bool,
+        /// The CPU backend's threads in the threaded build (`?threads=N`);
+        /// `None`: as many as the browser reports, capped.
+        threads: Option<usize>,
     },
     /// One forward pass; answered by [`FromWorker::Done`] or
     /// [`FromWorker::Failed`] with the same id.
@@ -87,6 +90,8 @@ pub struct Loaded {
     pub from_cache: bool,
     /// How the GPU keeps the weight matrices: `f16`, `mixed` or `f32`.
     pub weight_storage: String,
+    /// The CPU backend's threads (1 but in the threaded build).
+    pub threads: usize,
 }
 
 /// A prediction.
@@ -98,6 +103,9 @@ pub struct Done {
     pub probabilities: Moved<Float32Array>,
     /// Per BEV cell, 1 where the camera sees it.
     pub valid: Moved<Uint8Array>,
+    /// The worker's wasm memory after the pass, in bytes: its peak so
+    /// far, since a wasm memory never shrinks.
+    pub memory: u64,
 }
 
 /// [`ModelCamera`]'s fields, for serde (the mapper crate has none).
@@ -291,6 +299,7 @@ mod tests {
             size: 1 << 40,
             from_cache: true,
             weight_storage: "mixed".into(),
+            threads: 4,
         };
         match round_trip(&FromWorker::Ready(loaded.clone())) {
             FromWorker::Ready(l) => assert_eq!(l, loaded),
@@ -314,14 +323,16 @@ mod tests {
             weights: WeightsFrom::Url("https://example.org/m.ckpt".into()),
             source: "m.ckpt".into(),
             cpu: true,
+            threads: Some(3),
         }) {
             ToWorker::Load {
                 weights: WeightsFrom::Url(u),
                 source,
                 cpu,
+                threads,
             } => assert_eq!(
-                (&*u, &*source, cpu),
-                ("https://example.org/m.ckpt", "m.ckpt", true)
+                (&*u, &*source, cpu, threads),
+                ("https://example.org/m.ckpt", "m.ckpt", true, Some(3))
             ),
             _ => panic!("not a load from a URL"),
         }

@@ -1,10 +1,16 @@
 //! Which build of the worker the page starts. WebAssembly has no run-time
 //! feature test inside a module (a module that uses an instruction the
-//! browser lacks does not load at all), so the worker is built twice:
-//! with SIMD128, which every current browser runs, and with relaxed SIMD
-//! too (`f32x4.relaxed_madd` in the matrix kernel: Chrome since 114;
-//! not in Safari yet). The page asks the browser to validate a tiny module
-//! that uses relaxed SIMD and starts the build it can run.
+//! browser lacks does not load at all), so the worker is built four
+//! times: with SIMD128, which every current browser runs; with relaxed
+//! SIMD too (`f32x4.relaxed_madd` in the matrix kernel: Chrome since 114;
+//! not in Safari yet); and both again with threads (shared memory,
+//! `src/worker/pool.rs`), which a page may only use when it is
+//! cross-origin isolated (COOP/COEP). The page asks the browser to
+//! validate a tiny module that uses relaxed SIMD, reads
+//! `crossOriginIsolated`, and lists the builds it can run, best first;
+//! the threaded builds need a nightly toolchain
+//! (`scripts/threaded-worker.sh`) and may be missing from a `dist/`,
+//! so the single-thread one is the fallback.
 
 use js_sys::{Uint8Array, WebAssembly};
 
@@ -12,6 +18,10 @@ use js_sys::{Uint8Array, WebAssembly};
 const SIMD_URL: &str = "./mapit-worker_loader.js";
 /// The relaxed-SIMD worker (the `relaxed-simd` feature).
 const RELAXED_URL: &str = "./mapit-worker-relaxed_loader.js";
+/// The threaded SIMD128 worker (the `threads` feature).
+const THREADS_URL: &str = "./mapit-worker-threads_loader.js";
+/// The threaded relaxed-SIMD worker (`threads` and `relaxed-simd`).
+const THREADS_RELAXED_URL: &str = "./mapit-worker-threads-relaxed_loader.js";
 
 /// A module with one function, `() -> v128`, whose body is
 /// `f32x4.relaxed_madd` (0xfd 0x105) of three zero constants.
@@ -34,12 +44,38 @@ pub fn has_relaxed_simd() -> bool {
     WebAssembly::validate(&Uint8Array::from(RELAXED_PROBE).into()).unwrap_or(false)
 }
 
-/// The worker script for this browser.
-pub(crate) fn url() -> &'static str {
-    if has_relaxed_simd() {
-        RELAXED_URL
+/// Whether this page may share memory with its workers (served with
+/// COOP `same-origin` and COEP `require-corp` or `credentialless`).
+pub fn is_cross_origin_isolated() -> bool {
+    js_sys::Reflect::get(&js_sys::global(), &"crossOriginIsolated".into())
+        .ok()
+        .and_then(|v| v.as_bool())
+        .unwrap_or(false)
+}
+
+/// The worker scripts this browser can run, best first.
+pub(crate) fn urls() -> Vec<&'static str> {
+    let relaxed = has_relaxed_simd();
+    let mut urls = Vec::with_capacity(2);
+    if is_cross_origin_isolated() {
+        urls.push(if relaxed {
+            THREADS_RELAXED_URL
+        } else {
+            THREADS_URL
+        });
+    }
+    urls.push(if relaxed { RELAXED_URL } else { SIMD_URL });
+    urls
+}
+
+/// Why the page runs the model on one thread, for its note.
+pub(crate) fn why_one_thread(url: &str) -> Option<&'static str> {
+    if url == THREADS_URL || url == THREADS_RELAXED_URL {
+        None
+    } else if !is_cross_origin_isolated() {
+        Some("threads need a cross-origin isolated page (COOP and COEP headers)")
     } else {
-        SIMD_URL
+        Some("this site has no threaded build")
     }
 }
 

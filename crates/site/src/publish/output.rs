@@ -134,7 +134,20 @@ impl<'a> Output<'a> {
                 self.remove_if_empty(&dir)?;
             }
         }
-        Ok(removed)
+        drop((expected, settled));
+        Ok(removed + self.remove_stale_headers()?)
+    }
+
+    /// Whether this run wrote or kept the file at `rel`.
+    pub(super) fn is_expected(&self, rel: &str) -> bool {
+        let expected = self.expected.lock().unwrap_or_else(|e| e.into_inner());
+        expected.contains(rel)
+    }
+
+    pub(super) fn remove(&self, path: &Path) -> Result<(), PublishError> {
+        self.disk
+            .remove_file(path)
+            .map_err(PublishError::io("removing", path))
     }
 
     /// `path`'s place in the site, `/`-separated.
@@ -164,9 +177,7 @@ impl<'a> Output<'a> {
                 continue;
             }
             if rel.is_some_and(|r| !expected.contains(&r)) {
-                self.disk
-                    .remove_file(&p)
-                    .map_err(PublishError::io("removing", &p))?;
+                self.remove(&p)?;
                 removed += 1;
             }
         }
