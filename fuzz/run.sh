@@ -12,7 +12,8 @@
 #   fuzz/run.sh --list                the targets
 #   fuzz/run.sh --install             only install nightly and cargo-fuzz
 #
-# Only the fuzz targets use nightly; the crates build on stable. Build
+# Only the fuzz targets use nightly (scripts/nightly.sh's pin); the crates
+# build on stable. Build
 # products go to ${CARGO_TARGET_DIR}-fuzz (or ~/.cache/mapit/target-fuzz):
 # sanitizer flags would invalidate a shared stable cache. Inputs libFuzzer
 # finds go to a scratch corpus, never into fuzz/corpus/, so the committed
@@ -21,6 +22,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 
 . ../scripts/target-dirs.sh
+. ../scripts/nightly.sh
 CARGO_TARGET_DIR=$(fuzz_target_dir)
 export CARGO_TARGET_DIR
 
@@ -32,15 +34,13 @@ RSS_LIMIT_MB=${FUZZ_RSS_LIMIT_MB:-1024}
 TIMEOUT_S=${FUZZ_TIMEOUT_S:-10}
 
 install_tools() {
-  if ! rustup run nightly rustc --version >/dev/null 2>&1; then
-    rustup toolchain install nightly --profile minimal
-  fi
-  if ! cargo +nightly fuzz --version >/dev/null 2>&1; then
-    cargo +nightly install cargo-fuzz --locked || cargo +nightly install cargo-fuzz
+  nightly_install
+  if ! cargo +"$MAPIT_NIGHTLY" fuzz --version >/dev/null 2>&1; then
+    cargo +"$MAPIT_NIGHTLY" install cargo-fuzz --locked || cargo +"$MAPIT_NIGHTLY" install cargo-fuzz
   fi
 }
 
-targets() { cargo +nightly fuzz list; }
+targets() { cargo +"$MAPIT_NIGHTLY" fuzz list; }
 
 # Runs TARGET from a scratch copy of its corpus with libFuzzer flags "$@",
 # libFuzzer's output into $LOG. One process, one job: the default, so no
@@ -55,7 +55,7 @@ run_target() {
   local scratch rc=0
   scratch=$(mktemp -d)
   # The scratch corpus comes first: libFuzzer writes what it finds there.
-  nice -n 10 cargo +nightly fuzz run $BUILD_FLAGS "$target" "$scratch" "corpus/$target" -- \
+  nice -n 10 cargo +"$MAPIT_NIGHTLY" fuzz run $BUILD_FLAGS "$target" "$scratch" "corpus/$target" -- \
     -malloc_limit_mb="$MALLOC_LIMIT_MB" -rss_limit_mb="$RSS_LIMIT_MB" -timeout="$TIMEOUT_S" \
     -print_final_stats=1 "${dict[@]}" "$@" >"$LOG" 2>&1 || rc=$?
   rm -rf "$scratch"
@@ -85,7 +85,7 @@ case "${1:---smoke}" in
     # about half as long to compile and still runs thousands of inputs.
     BUILD_FLAGS="--dev"
     start=$(date +%s)
-    nice -n 10 cargo +nightly fuzz build $BUILD_FLAGS
+    nice -n 10 cargo +"$MAPIT_NIGHTLY" fuzz build $BUILD_FLAGS
     built=$(date +%s)
     echo "fuzz: built every target in $((built - start)) s"
     for target in $(targets); do

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The Mapper worker's threaded build (web/src/worker/pool.rs), which trunk
 # cannot make: its std must be rebuilt with atomics (`-Z build-std`, so a
-# nightly toolchain, pinned below) and its module's memory is shared.
+# nightly toolchain, the one scripts/nightly.sh pins) and its module's
+# memory is shared.
 #
 #   scripts/threaded-worker.sh --install   install the pinned nightly (rust-src, wasm32)
 #   scripts/threaded-worker.sh             build into $TRUNK_STAGING_DIR (trunk's
@@ -20,8 +21,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# The one place the toolchain is named.
-TOOLCHAIN=nightly-2026-05-20
+. scripts/nightly.sh
 # The wasm memory's maximum: a shared memory must declare one (rustc's
 # default is 1 GiB). 4 GiB is wasm32's whole address space; the browser
 # reserves it but commits only what the model grows into
@@ -29,12 +29,7 @@ TOOLCHAIN=nightly-2026-05-20
 MAX_MEMORY=4294967296
 
 if [ "${1:-}" = "--install" ]; then
-  if ! rustup run "$TOOLCHAIN" rustc --version >/dev/null 2>&1 \
-    || ! rustup +"$TOOLCHAIN" component list --installed 2>/dev/null | grep -q '^rust-src' \
-    || ! rustup +"$TOOLCHAIN" target list --installed 2>/dev/null | grep -qx wasm32-unknown-unknown; then
-    rustup toolchain install "$TOOLCHAIN" --profile minimal --component rust-src \
-      --target wasm32-unknown-unknown
-  fi
+  nightly_install rust-src wasm32-unknown-unknown
   exit 0
 fi
 
@@ -42,8 +37,8 @@ out="${TRUNK_STAGING_DIR:?run by trunk as its post_build hook (trunk.toml)}"
 if [ "${TRUNK_PROFILE:-release}" != release ]; then
   exit 0
 fi
-if ! rustup +"$TOOLCHAIN" component list --installed 2>/dev/null | grep -q '^rust-src'; then
-  echo "threaded worker skipped: $TOOLCHAIN with rust-src is not installed" \
+if ! rustup +"$MAPIT_NIGHTLY" component list --installed 2>/dev/null | grep -q '^rust-src'; then
+  echo "threaded worker skipped: $MAPIT_NIGHTLY with rust-src is not installed" \
     "(scripts/threaded-worker.sh --install); the page runs the model on one thread" >&2
   exit 0
 fi
@@ -64,7 +59,7 @@ export RUSTFLAGS="-C target-feature=+atomics,+bulk-memory,+mutable-globals,+simd
 for build in threads:threads threads-relaxed:threads,relaxed-simd; do
   name="mapit-worker-${build%%:*}"
   CARGO_TARGET_DIR="$target" \
-    cargo +"$TOOLCHAIN" build --locked --quiet --manifest-path web/Cargo.toml \
+    cargo +"$MAPIT_NIGHTLY" build --locked --quiet --manifest-path web/Cargo.toml \
     --target wasm32-unknown-unknown -Z build-std=std,panic_abort --profile worker \
     --bin mapit-worker --features "${build#*:}"
   wasm-bindgen --target no-modules --no-typescript --out-dir "$out" --out-name "$name" \
