@@ -43,8 +43,8 @@
 //     relaxed-SIMD worker runs here on navigator.hardwareConcurrency
 //     threads, and where WebAssembly rejects relaxed SIMD the threaded
 //     SIMD128 worker gives the same probabilities as `mapit predict`;
-//     from a host without headers the single-thread relaxed-SIMD worker
-//     does too and the note says why, and with the app's service worker
+//     from a host without headers the single-thread relaxed-SIMD and
+//     SIMD128 workers do too and the note says why, and with the app's service worker
 //     (isolate.js) the page reloads isolated and gets its threads;
 //     Cancel stops a prediction and Mapper restarts in a new worker;
 //  4. errors: a malformed token, a revoked token, a rate limit, no images
@@ -750,6 +750,16 @@ async function plainHost(origin, shared) {
       && /with relaxed SIMD, on one thread/.test(note) && /threads need a cross-origin isolated page/.test(note),
     `…by the single-thread relaxed-SIMD worker, and the note says why: "${note}"`);
     await predictionMatchesCli(page, opts.weights, 'sample photo, single-thread worker');
+    // Safari's case: neither isolated nor relaxed SIMD, the SIMD128 build.
+    const p1 = await ctx.newPage();
+    await withoutRelaxedSimd(p1);
+    await p1.goto(`${plainOrigin}/?isolate=0#image=lund-03`);
+    check(await waitFor(p1, () => (window.mapitState?.predictedFor || '').startsWith('lund-03@'), null, 'prediction, SIMD128 alone', 300000),
+      'without isolation and relaxed SIMD the sample photo is predicted on the CPU');
+    const n1 = await p1.locator('#backend').textContent();
+    check(/with SIMD, on one thread/.test(n1) && (await state(p1, 'threads')) === 1, `…by the single-thread SIMD128 worker: "${n1}"`);
+    await predictionMatchesCli(p1, opts.weights, 'sample photo, single-thread SIMD128 worker');
+    await p1.close();
     // The service worker (isolate.js) adds the headers; boot.js reloads once.
     const p2 = await ctx.newPage();
     await p2.goto(`${plainOrigin}/#image=lund-03`);
