@@ -9,23 +9,21 @@ let rules;
 const headers = () => (rules ||= fetch('./_headers').then((r) => (r.ok ? r.text() : '')).then(parse, () => []));
 
 // `_headers`: a line starting with "/" opens a path pattern ("*" matches
-// anything); indented "Name: value" lines below it are its headers.
+// anything), compiled here once rather than on every request; indented
+// "Name: value" lines below it are its headers. A pattern is relative to
+// the service worker's folder (the app's root).
 function parse(text) {
   const out = [];
   for (const line of text.split('\n')) {
-    if (line.startsWith('/')) out.push({ pattern: line.trim(), set: [] });
-    else if (/^\s+\S/.test(line) && out.length && line.includes(':')) {
+    if (line.startsWith('/')) {
+      const glob = line.trim().replace(/[.+?^${}()|[\]\\]/g, '\\$&').replace(/\*/g, '.*');
+      out.push({ re: new RegExp(`^${glob}$`), set: [] });
+    } else if (/^\s+\S/.test(line) && out.length && line.includes(':')) {
       const i = line.indexOf(':');
       out.at(-1).set.push([line.slice(0, i).trim(), line.slice(i + 1).trim()]);
     }
   }
   return out;
-}
-
-// A pattern is relative to the service worker's folder (the app's root).
-function matches(pattern, path) {
-  const re = new RegExp(`^${pattern.replace(/[.+?^${}()|[\]\\]/g, '\\$&').replace(/\*/g, '.*')}$`);
-  return re.test(path);
 }
 
 self.addEventListener('install', () => self.skipWaiting());
@@ -40,7 +38,7 @@ self.addEventListener('fetch', (e) => {
     if (r.status === 0 || r.type === 'opaqueredirect') return r;
     const path = `/${url.pathname.slice(base.length)}`;
     const h = new Headers(r.headers);
-    for (const rule of list) if (matches(rule.pattern, path)) for (const [k, v] of rule.set) h.set(k, v);
+    for (const rule of list) if (rule.re.test(path)) for (const [k, v] of rule.set) h.set(k, v);
     return new Response(r.body, { status: r.status, statusText: r.statusText, headers: h });
   })());
 });

@@ -18,9 +18,9 @@
 //! message loop: load, predict), `backend` (WebGPU or the CPU, and the
 //! note that says which and why), `on_page` (the page's side: start,
 //! requests and their answers, cancel), `script` (which of the worker's
-//! three builds, SIMD128, relaxed SIMD or relaxed SIMD with threads, this
-//! browser runs), `pool` (the threaded build's Web Workers as rayon's
-//! thread pool).
+//! four builds, SIMD128 or relaxed SIMD, each with or without threads,
+//! this browser runs), `pool` (the threaded builds' Web Workers as
+//! rayon's thread pool).
 
 mod backend;
 mod in_worker;

@@ -1,5 +1,5 @@
 //! Threads for the CPU backend in the browser (the `threads` feature: the
-//! worker's third build, with shared memory). A wasm module has no threads
+//! worker's two threaded builds, with shared memory). A wasm module has no threads
 //! of its own: each thread is a Web Worker that instantiates the same
 //! module over the same `WebAssembly.Memory` (wasm-bindgen's threads
 //! support gives each its stack and thread-locals), then runs one of
@@ -50,13 +50,13 @@ pub fn mapit_thread_run(job: u32) {
     job();
 }
 
-/// The threads the browser reports, capped at [`MAX_THREADS`].
+/// The threads the browser reports (its callers cap them at
+/// [`MAX_THREADS`]).
 pub(super) fn available() -> usize {
-    let n = js_sys::global()
+    js_sys::global()
         .unchecked_into::<web_sys::WorkerGlobalScope>()
         .navigator()
-        .hardware_concurrency();
-    (n as usize).clamp(1, MAX_THREADS)
+        .hardware_concurrency() as usize
 }
 
 /// Makes rayon's global pool of `n` threads, the calling one included.
