@@ -128,6 +128,9 @@ async function launch(opts, extraArgs) {
     args: [...BASE_ARGS, ...extraArgs],
     viewport: { width: 1280, height: 900 },
     offline: false,
+    // Chromium's own scratch folders (left in /tmp when it is killed) go
+    // in the profile, which is removed at the end.
+    env: { ...process.env, TMPDIR: dir },
   });
   return { context, dir };
 }

@@ -23,6 +23,9 @@ cleanup() {
   [ -f "$work/munged.pid" ] && kill "$(cat "$work/munged.pid")" 2>/dev/null || true
   if [ "$rc" != 0 ]; then
     for f in "$work"/*.log; do echo "--- $f"; tail -n 30 "$f"; done >&2
+    echo "kept $work" >&2
+  else
+    rm -rf "$work"
   fi
   exit "$rc"
 }

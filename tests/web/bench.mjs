@@ -28,13 +28,12 @@
 
 import { spawnSync } from 'node:child_process';
 import fs from 'node:fs';
-import http from 'node:http';
 import os from 'node:os';
 import path from 'node:path';
 
 import { chromium } from 'playwright-core';
 
-import { BASE_ARGS, TYPES, bytesOf, headersFile, maxDiff, npyData, png, state, withoutRelaxedSimd } from './lib.mjs';
+import { BASE_ARGS, bytesOf, headersFile, maxDiff, npyData, png, serveDist, state, withoutRelaxedSimd } from './lib.mjs';
 
 function args(argv) {
   const o = { chromium: '/usr/bin/chromium', photos: 'lund-03,lund-04,lund-05', threads: '1,2', workers: 'threads,relaxed,simd128' };
@@ -47,38 +46,19 @@ function args(argv) {
 
 const opts = args(process.argv);
 const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'mapit-web-bench-'));
+// Chromium's own scratch folders (left in /tmp when it is killed) go in
+// ours, which is removed at the end.
+process.env.TMPDIR = tmp;
 const WEIGHTS_PATH = '/bench/weights.safetensors';
 
 // dist/ as built, its config naming the benchmark's weights; with
 // `isolated`, as a host that reads dist/_headers (COOP/COEP) serves it.
 function serve(isolated) {
-  const root = path.resolve(opts.dist);
-  const config = { ...JSON.parse(fs.readFileSync(path.join(root, 'config.json'))), weights: `.${WEIGHTS_PATH}` };
-  const headers = isolated ? headersFile(root) : () => ({});
-  const server = http.createServer((req, res) => {
-    let p = decodeURIComponent(new URL(req.url, 'http://x').pathname);
-    const writeHead = res.writeHead.bind(res);
-    res.writeHead = (status, h) => writeHead(status, { ...headers(p), ...h });
-    if (p === '/config.json') {
-      res.writeHead(200, { 'content-type': 'application/json' });
-      return res.end(JSON.stringify(config));
-    }
-    const file = p === WEIGHTS_PATH ? path.resolve(opts.weights) : path.join(root, path.normalize(p.endsWith('/') ? `${p}index.html` : p));
-    if (file !== path.resolve(opts.weights) && !file.startsWith(root + path.sep)) {
-      res.writeHead(404);
-      return res.end();
-    }
-    fs.stat(file, (e, st) => {
-      if (e || st.isDirectory()) {
-        res.writeHead(404, { 'content-type': 'text/plain' });
-        return res.end('Not Found');
-      }
-      res.writeHead(200, { 'content-type': TYPES[path.extname(file)] || 'application/octet-stream', 'content-length': st.size });
-      fs.createReadStream(file).pipe(res);
-    });
+  const config = { ...JSON.parse(fs.readFileSync(path.join(opts.dist, 'config.json'))), weights: `.${WEIGHTS_PATH}` };
+  return serveDist(opts.dist, {
+    headers: isolated ? headersFile(opts.dist) : undefined,
+    route: (p) => (p === '/config.json' ? { json: config } : p === WEIGHTS_PATH ? { file: opts.weights } : undefined),
   });
-  return new Promise((resolve) => server.listen(0, '127.0.0.1', () =>
-    resolve({ server, origin: `http://127.0.0.1:${server.address().port}` })));
 }
 
 const median = (xs) => [...xs].sort((a, b) => a - b)[Math.floor(xs.length / 2)];

@@ -45,7 +45,9 @@
 //     SIMD128 worker gives the same probabilities as `mapit predict`;
 //     from a host without headers the single-thread relaxed-SIMD and
 //     SIMD128 workers do too and the note says why, and with the app's service worker
-//     (isolate.js) the page reloads isolated and gets its threads;
+//     (isolate.js) the page reloads isolated and gets its threads; a pool
+//     thread that traps is reported by the page, which stops the worker
+//     instead of waiting for ever;
 //     Cancel stops a prediction and Mapper restarts in a new worker;
 //  4. errors: a malformed token, a revoked token, a rate limit, no images
 //     nearby, Overpass busy, a place not found, weights missing — each shows
@@ -57,12 +59,11 @@
 
 import { spawn, execFileSync } from 'node:child_process';
 import fs from 'node:fs';
-import http from 'node:http';
 import os from 'node:os';
 import path from 'node:path';
 import zlib from 'node:zlib';
 
-import { BASE_ARGS, TYPES, bytesOf, headersFile, maxDiff, npyData, png, state, withoutRelaxedSimd } from './lib.mjs';
+import { BASE_ARGS, bytesOf, headersFile, maxDiff, npyData, png, serveDist, state, withoutRelaxedSimd } from './lib.mjs';
 import { chromium } from 'playwright-core';
 
 const WEBGPU = '--enable-unsafe-webgpu';
@@ -84,6 +85,9 @@ function args(argv) {
 const opts = args(process.argv);
 fs.mkdirSync(opts.out, { recursive: true });
 const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'mapit-web-e2e-'));
+// Chromium's own scratch folders (left in /tmp when it is killed) go in
+// ours, which is removed at the end.
+process.env.TMPDIR = tmp;
 let failures = 0;
 let step = '';
 const log = (...a) => console.log(...a);
@@ -136,33 +140,14 @@ const sentBytes = async (base) => (await (await fetch(`${base}/_control/bytes`))
 // is cross-origin isolated), or, with `state.plainHost`, as one that sends
 // no headers of its own (GitHub Pages: the app's service worker adds them).
 function startStatic(state) {
-  const root = path.resolve(opts.dist);
-  const headers = headersFile(root);
-  const server = http.createServer((req, res) => {
-    const url = new URL(req.url, 'http://x');
-    let p = decodeURIComponent(url.pathname);
-    const writeHead = res.writeHead.bind(res);
-    res.writeHead = (status, h) => writeHead(status, { ...(state.plainHost ? {} : headers(p)), ...h });
-    if (p === '/config.json' && state.config) {
-      res.writeHead(200, { 'content-type': 'application/json' });
-      return res.end(JSON.stringify(state.config));
-    }
-    if (p === '/weights/mapper.safetensors' && state.weights) {
-      const b = fs.readFileSync(opts.weights);
-      res.writeHead(200, { 'content-type': 'application/octet-stream', 'content-length': b.length });
-      return res.end(b);
-    }
-    if (p.endsWith('/')) p += 'index.html';
-    const f = path.join(root, path.normalize(p));
-    if (!f.startsWith(root) || !fs.existsSync(f) || fs.statSync(f).isDirectory()) {
-      res.writeHead(404, { 'content-type': 'text/plain' });
-      return res.end('Not Found');
-    }
-    res.writeHead(200, { 'content-type': TYPES[path.extname(f)] || 'application/octet-stream' });
-    fs.createReadStream(f).pipe(res);
+  const headers = headersFile(opts.dist);
+  return serveDist(opts.dist, {
+    headers: (p) => (state.plainHost ? {} : headers(p)),
+    route: (p) => (p === '/config.json' && state.config ? { json: state.config }
+      : p === '/weights/mapper.safetensors' && state.weights ? { file: opts.weights }
+        : p === '/mapit-thread.js' && state.threadFault ? { file: state.threadFault }
+          : p === '/real-thread.js' ? { file: path.join(opts.dist, 'mapit-thread.js') } : undefined),
   });
-  return new Promise((resolve) => server.listen(0, '127.0.0.1', () =>
-    resolve({ server, origin: `http://127.0.0.1:${server.address().port}` })));
 }
 
 // -------------------------------------------------------------- browser
@@ -841,6 +826,7 @@ async function cpuFallback(origin, shared) {
   await predictionMatchesCli(p3, opts.weights, 'sample photo, SIMD128 worker');
   await plain.close();
   await plainHost(origin, shared);
+  await threadFault(origin, shared);
   // Cancel: the worker stops, a new one gets the weights from the cache.
   // The test model's prediction takes ~250 ms on two threads, less than a
   // round trip to click from here: the page clicks Cancel itself the
@@ -869,6 +855,32 @@ async function cpuFallback(origin, shared) {
   check(await waitFor(page, () => (window.mapitState.predictedFor || '').startsWith('lund-07@'), null, 'after cancel', 300000),
     'the next photo is predicted again');
   await ctx.close();
+}
+
+// A pool thread of the threaded worker that traps once it runs (its job
+// pointer past the end of the wasm memory: what a panic or a memory that
+// cannot grow does in a thread) may leave the worker's own thread blocked
+// on its work, hearing nothing: the thread tells the page, which stops the
+// worker and says why.
+async function threadFault(origin, shared) {
+  shared.threadFault = path.join(tmp, 'fault-thread.js');
+  fs.writeFileSync(shared.threadFault, `importScripts('./real-thread.js');
+const run = self.onmessage;
+self.onmessage = (e) => run({ data: [...e.data.slice(0, 3), 0xfffffff0, ...e.data.slice(4)] });
+`);
+  const ctx = await launch([]);
+  try {
+    const page = await ctx.newPage();
+    await page.goto(`${origin}/?threads=2#image=lund-03`);
+    const said = () => /A thread of the Mapper worker failed/.test(document.body.innerText);
+    const ok = await waitFor(page, said, null, 'a thread failure', 180000);
+    const text = await page.evaluate(() => [...document.querySelectorAll('.error, #pred-text')].map((e) => e.textContent).join(' | '));
+    check(ok && /mapit-thread-1/.test(text) && /threads=1/.test(text),
+      `a pool thread that traps stops the worker, and the page says why: "${text}"`);
+  } finally {
+    delete shared.threadFault;
+    await ctx.close();
+  }
 }
 
 async function errors(origin, shared, standin) {

@@ -3,6 +3,8 @@
 // files they hand to `mapit` and read back from it.
 
 import fs from 'node:fs';
+import http from 'node:http';
+import path from 'node:path';
 import zlib from 'node:zlib';
 
 // Headless Chromium as every step launches it; a step adds its own flags
@@ -31,6 +33,36 @@ export function headersFile(dist) {
   }
   if (!rules.length) throw new Error(`${dist}/_headers has no rules`);
   return (p) => Object.assign({}, ...rules.filter((r) => r.re.test(p)).map((r) => r.set));
+}
+
+// dist/ served on 127.0.0.1 as a static host serves it: `headers(path)`
+// adds the host's headers to every answer (see headersFile), `route(path)`
+// answers a path itself with `{ json }` or `{ file }` (anywhere on disk), or
+// leaves it to dist/ with undefined. Resolves to `{ server, origin }`.
+export function serveDist(dist, { headers = () => ({}), route = () => undefined } = {}) {
+  const root = path.resolve(dist);
+  const server = http.createServer((req, res) => {
+    const p = decodeURIComponent(new URL(req.url, 'http://x').pathname);
+    const head = (status, h) => res.writeHead(status, { ...headers(p), ...h });
+    const own = route(p);
+    if (own?.json !== undefined) {
+      head(200, { 'content-type': 'application/json' });
+      return res.end(JSON.stringify(own.json));
+    }
+    const file = own?.file ? path.resolve(own.file) : path.join(root, path.normalize(p.endsWith('/') ? `${p}index.html` : p));
+    const notFound = () => {
+      head(404, { 'content-type': 'text/plain' });
+      res.end('Not Found');
+    };
+    if (!own?.file && !file.startsWith(root + path.sep)) return notFound();
+    fs.stat(file, (e, st) => {
+      if (e || st.isDirectory()) return notFound();
+      head(200, { 'content-type': TYPES[path.extname(file)] || 'application/octet-stream', 'content-length': st.size });
+      fs.createReadStream(file).pipe(res);
+    });
+  });
+  return new Promise((resolve) => server.listen(0, '127.0.0.1', () =>
+    resolve({ server, origin: `http://127.0.0.1:${server.address().port}` })));
 }
 
 // The data of a `.npy` file `mapit` wrote (its header skipped).

@@ -157,6 +157,9 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
         None
     };
     let out = Output::claim(&LocalDisk, &args.out)?;
+    // What a killed run was writing at the top of the site (the state file,
+    // the overview): the site's own folders are swept as they are done.
+    fsio::sweep_temporaries_in(&args.out)?;
     let cfg = SiteConfig {
         title: args.title.clone().unwrap_or_else(|| {
             args.dataset

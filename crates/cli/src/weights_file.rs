@@ -68,6 +68,7 @@ pub fn load(path: &Path) -> Result<Loaded> {
 mod tests {
     use std::path::PathBuf;
 
+    use mapit_fixtures::Scratch;
     use mapit_mapper::StoreAs;
 
     use super::*;
@@ -76,12 +77,6 @@ mod tests {
         Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../mapper/tests/golden")
             .join(name)
-    }
-
-    fn tmp(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("mapit-weights-file-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        dir.join(name)
     }
 
     fn same(a: &Weights, b: &Weights) -> bool {
@@ -112,7 +107,8 @@ mod tests {
         let f16_path = golden("weights.safetensors");
         let f16 = load(&f16_path).unwrap().weights;
         assert!(f16.tensors().values().all(|t| !t.is_in_place()));
-        let f32_path = tmp("f32.safetensors");
+        let dir = Scratch::new("weights-file-in-place");
+        let f32_path = dir.join("f32.safetensors");
         std::fs::write(&f32_path, f16.to_safetensors(StoreAs::F32)).unwrap();
         for path in [f32_path, golden("weights_trained.ckpt")] {
             let bytes = map(&path).unwrap();
@@ -139,13 +135,14 @@ mod tests {
     #[test]
     fn truncated_corrupt_and_missing_files_are_errors_naming_the_file() {
         let file = std::fs::read(golden("weights_trained.ckpt")).unwrap();
-        let cut = tmp("cut.ckpt");
+        let dir = Scratch::new("weights-file-bad");
+        let cut = dir.join("cut.ckpt");
         std::fs::write(&cut, &file[..file.len() / 2]).unwrap();
-        let empty = tmp("empty.safetensors");
+        let empty = dir.join("empty.safetensors");
         std::fs::write(&empty, b"").unwrap();
-        let garbage = tmp("garbage.safetensors");
+        let garbage = dir.join("garbage.safetensors");
         std::fs::write(&garbage, b"\x10\0\0\0\0\0\0\0{\"a\": 1}").unwrap();
-        for path in [cut, empty, garbage, tmp("absent.ckpt")] {
+        for path in [cut, empty, garbage, dir.join("absent.ckpt")] {
             let err = format!("{:#}", load(&path).err().unwrap());
             assert!(err.contains(&path.display().to_string()), "{err}");
         }

@@ -498,9 +498,13 @@ fn site_of_a_small_dataset() {
     assert!(files.contains_key("assets/vendor/maplibre-gl/maplibre-gl.js"));
     assert!(files.contains_key("assets/vendor/maplibre-gl/LICENSE.txt"));
 
-    // A rerun over the same data changes nothing and rewrites nothing.
+    // A rerun over the same data changes nothing and rewrites nothing,
+    // and removes what a run killed mid-write left at the top.
     let before = mtimes(&out, &files);
     std::thread::sleep(std::time::Duration::from_millis(20));
+    for t in [".mapit-site-state.json.4242.tmp", ".index.html.4242.tmp"] {
+        std::fs::write(out.join(t), b"half").unwrap();
+    }
     let o2 = run("3", &[]);
     assert_eq!(o2.status.code(), Some(1));
     let again = snapshot(&out);

@@ -23,12 +23,15 @@
 //!   [`url`]: percent-encoding of query values and form bodies. Every client
 //!   (data engine, browser app) encodes and dates the same way because there
 //!   is one copy of each.
+//! - [`fnv`]: the one stable digest (FNV-1a) for fingerprints and names
+//!   that must not change between runs or machines.
 //! - [`zip`]: the ZIP reader behind PyTorch checkpoints (`mapit-mapper`) and
 //!   NumPy's `.npz` masks (`mapit-dataset`); deflate through miniz_oxide,
 //!   the one dependency beyond serde and thiserror.
 #![warn(missing_docs)]
 
 pub mod class;
+pub mod fnv;
 pub mod geo;
 pub mod mask;
 pub mod metrics;

@@ -27,6 +27,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use mapit_core::fnv::Fnv1a;
 use mapit_mapillary::tiles::Tile;
 use serde::{Deserialize, Serialize};
 
@@ -194,14 +195,13 @@ pub fn assign(units: &BTreeMap<Unit, u64>, count: u32) -> BTreeMap<Unit, u32> {
 /// A stable fingerprint of a plan (FNV-1a over the units and weights):
 /// reports from shards that worked from different set-ups differ in it.
 pub fn fingerprint(units: &BTreeMap<Unit, u64>) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut h = Fnv1a::new();
     for (u, w) in units {
-        for b in u.key().bytes().chain(w.to_le_bytes()).chain([0xff]) {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
+        h.write(u.key().as_bytes());
+        h.write(&w.to_le_bytes());
+        h.write(&[0xff]);
     }
-    format!("{h:016x}")
+    format!("{:016x}", h.finish())
 }
 
 /// The job's units with their weights, who does each, and the plan's

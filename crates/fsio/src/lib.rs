@@ -101,6 +101,17 @@ pub fn is_temporary(name: &str) -> bool {
 /// (recursively), left by a process that was killed mid-write. Returns how
 /// many were removed. A missing `dir` is fine.
 pub fn sweep_temporaries(dir: &Path) -> Result<usize, FsError> {
+    sweep(dir, true)
+}
+
+/// [`sweep_temporaries`] of the files directly in `dir`, its sub-folders
+/// left alone: for a folder whose sub-folders are too many to walk on
+/// every run (a site's pages, whose folders the site sweeps itself).
+pub fn sweep_temporaries_in(dir: &Path) -> Result<usize, FsError> {
+    sweep(dir, false)
+}
+
+fn sweep(dir: &Path, recursive: bool) -> Result<usize, FsError> {
     let entries = match fs::read_dir(dir) {
         Ok(e) => e,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(0),
@@ -114,7 +125,9 @@ pub fn sweep_temporaries(dir: &Path) -> Result<usize, FsError> {
             .file_type()
             .map_err(|e| fs_err("inspecting", &path, e))?;
         if kind.is_dir() {
-            n += sweep_temporaries(&path)?;
+            if recursive {
+                n += sweep(&path, true)?;
+            }
         } else if entry.file_name().to_str().is_some_and(is_temporary) {
             remove_file(&path)?;
             n += 1;
@@ -157,7 +170,10 @@ mod tests {
         assert_eq!(read(&p).unwrap(), b"abcd");
         // A temporary left by a killed writer is swept; real files stay.
         fs::write(dir.join("sub/.b.bin.123.tmp"), b"half").unwrap();
+        fs::write(dir.join(".c.json.45.tmp"), b"half").unwrap();
         assert_eq!(list_files(&dir.join("sub")).unwrap(), ["a.bin"]);
+        assert_eq!(sweep_temporaries_in(&dir).unwrap(), 1);
+        assert!(dir.join("sub/.b.bin.123.tmp").exists());
         assert_eq!(sweep_temporaries(&dir).unwrap(), 1);
         assert!(p.exists());
         assert_eq!(read_optional(&dir.join("nope")).unwrap(), None);

@@ -26,7 +26,9 @@
 //! # Why these libraries
 //! Decoding and orientation use the `image` crate (JPEG through zune-jpeg
 //! 0.5, which reads every fixture photo, including the ones with an Adobe
-//! APP14 segment that zune-jpeg 0.4 refused; PNG through `png`), with only
+//! APP14 segment that zune-jpeg 0.4 refused, and from 0.5.19 gives exactly
+//! libjpeg-turbo's pixels, the ones MIA's OpenCV decodes; PNG through
+//! `png`), with only
 //! those two formats compiled in. In wasm32 (release, size-optimised), JPEG
 //! decoding with orientation through `image` takes about 80 KB more than
 //! zune-jpeg called directly; that buys one maintained decoding and

@@ -236,15 +236,19 @@ fn integer_factor(
 /// gallery thumbnails, which a million pairs notice.
 fn halve(src: &[u8], sw: usize, dw: usize, out: &mut [u8]) {
     let stride = sw * 3;
+    // The two rows are summed first, over whole rows (which vectorises),
+    // then neighbouring pixels of the sums: twice as fast as summing each
+    // 2 × 2 block of bytes in one go.
+    let mut rows = vec![0u16; 2 * dw * 3];
     for (y, o) in out.chunks_exact_mut(dw * 3).enumerate() {
-        let a = &src[2 * y * stride..][..stride];
-        let b = &src[(2 * y + 1) * stride..][..stride];
-        for (x, o) in o.chunks_exact_mut(3).enumerate() {
-            let (p, q) = (&a[x * 6..x * 6 + 6], &b[x * 6..x * 6 + 6]);
+        let a = &src[2 * y * stride..][..rows.len()];
+        let b = &src[(2 * y + 1) * stride..][..rows.len()];
+        for ((r, &p), &q) in rows.iter_mut().zip(a).zip(b) {
+            *r = u16::from(p) + u16::from(q);
+        }
+        for (o, pair) in o.chunks_exact_mut(3).zip(rows.chunks_exact(6)) {
             for c in 0..3 {
-                let sum =
-                    u16::from(p[c]) + u16::from(p[c + 3]) + u16::from(q[c]) + u16::from(q[c + 3]);
-                o[c] = ((sum + 2) >> 2) as u8;
+                o[c] = ((pair[c] + pair[c + 3] + 2) >> 2) as u8;
             }
         }
     }

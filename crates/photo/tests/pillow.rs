@@ -7,6 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use mapit_fixtures::Scratch;
 use mapit_photo::exif::North;
 use mapit_photo::{decode, decode_rgb, orient, Orientation, Rgb8Image};
 
@@ -27,27 +28,10 @@ fn pillow(args: &[&str]) -> String {
     String::from_utf8(o.stdout).unwrap()
 }
 
-/// A scratch folder, removed when the test ends (pass or fail): the
-/// decoded pixels alone are 134 MB.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn join(&self, p: impl AsRef<Path>) -> PathBuf {
-        self.0.join(p)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
+/// A scratch folder, removed when the test passes: the decoded pixels
+/// alone are 134 MB.
 fn tmp(name: &str) -> Scratch {
-    let d = std::env::temp_dir().join(format!("mapit-photo-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    Scratch(d)
+    Scratch::new(&format!("photo-{name}"))
 }
 
 fn read(p: &Path) -> Vec<u8> {
@@ -78,7 +62,7 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 }
 
 #[test]
-fn every_fixture_photo_decodes_to_pillows_pixels() {
+fn every_fixture_photo_decodes_to_exactly_pillows_pixels() {
     // Lund 18–29 carry the Adobe APP14 segment zune-jpeg 0.4 refused.
     // Sizes from the fixture README.
     let (names, sizes): (Vec<PathBuf>, Vec<(u32, u32)>) = (1..=29)
@@ -87,24 +71,19 @@ fn every_fixture_photo_decodes_to_pillows_pixels() {
         .map(|(name, size)| (mapit_fixtures::path(&name), size))
         .unzip();
     let dir = tmp("pixels");
-    let mut args = vec!["pixels", dir.0.to_str().unwrap()];
+    let mut args = vec!["pixels", dir.to_str().unwrap()];
     args.extend(names.iter().map(|p| p.to_str().unwrap()));
     pillow(&args);
-    let mut worst = (0.0f64, 0u8);
     for (i, name) in names.iter().enumerate() {
         let ours = decode_rgb(&read(name), 4096).unwrap_or_else(|e| panic!("{name:?}: {e}"));
         assert_eq!((ours.width, ours.height), sizes[i], "{name:?}");
         let theirs = read(&dir.join(format!("{i}.rgb")));
-        // Two decoders agree up to IDCT and chroma-upsampling rounding
-        // (measured: mean 0.21, largest 5).
+        // zune-jpeg from 0.5.19 computes libjpeg-turbo's IDCT and chroma
+        // upsampling exactly (0.5.15 was off by up to 5, mean 0.21), so
+        // mapit sees the pixels MIA's OpenCV and Pillow see.
         let (mean, max) = diff(&ours.data, &theirs);
-        assert!(mean < 0.5 && max <= 8, "{name:?}: mean {mean}, max {max}");
-        worst = (worst.0.max(mean), worst.1.max(max));
+        assert!(max == 0, "{name:?}: mean {mean}, max {max}");
     }
-    eprintln!(
-        "against Pillow: worst mean |Δ| {:.3}, worst max |Δ| {}",
-        worst.0, worst.1
-    );
 }
 
 /// The tags the written photos carry.
@@ -133,10 +112,11 @@ fn an_orientation_6_photo_comes_out_upright_with_its_camera_turned() {
     let (mean, _) = diff(&photo.image.data, &original.data);
     assert!(mean < 3.0, "upright vs the original: mean {mean}");
     let shown_by_pillow = read(&out.with_extension("jpg.rgb"));
-    let (mean, _) = diff(&photo.image.data, &shown_by_pillow);
+    // The same pixels, turned the same way.
+    let (mean, max) = diff(&photo.image.data, &shown_by_pillow);
     assert!(
-        mean < 1.0,
-        "upright vs Pillow's exif_transpose: mean {mean}"
+        max == 0,
+        "upright vs Pillow's exif_transpose: mean {mean}, max {max}"
     );
 
     // A camera of the upright photo, off-centre and fx ≠ fy, as the stored
@@ -189,10 +169,11 @@ fn an_orientation_8_photo_south_west_with_a_sensor_size() {
     assert_eq!(photo.orientation, Orientation::Rotate270);
     assert_eq!((photo.image.width, photo.image.height), (1024, 768));
     let shown_by_pillow = read(&out.with_extension("jpg.rgb"));
-    let (mean, _) = diff(&photo.image.data, &shown_by_pillow);
+    // The same pixels, turned the same way.
+    let (mean, max) = diff(&photo.image.data, &shown_by_pillow);
     assert!(
-        mean < 1.0,
-        "upright vs Pillow's exif_transpose: mean {mean}"
+        max == 0,
+        "upright vs Pillow's exif_transpose: mean {mean}, max {max}"
     );
 
     let exif = photo.exif;

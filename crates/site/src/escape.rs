@@ -10,6 +10,8 @@
 use std::borrow::Cow;
 use std::fmt::Write;
 
+use mapit_core::fnv::fnv1a;
+
 /// Escapes `&`, `<`, `>`, `"` and `'`, which makes the result safe both as
 /// HTML text and inside a quoted attribute value.
 pub fn html(s: &str) -> Cow<'_, str> {
@@ -67,15 +69,6 @@ pub fn slug(s: &str) -> String {
         let _ = write!(out, "~h{:016x}", fnv1a(s.as_bytes()));
     }
     out
-}
-
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
 }
 
 /// Percent-encodes everything but RFC 3986's unreserved characters, for a

@@ -4,7 +4,9 @@
 //! progress go to the page's callbacks. Cancelling is terminating: the
 //! worker that is starting ([`cancel_starting`]) or running
 //! ([`Mapper::terminate`]) stops at once and every request still waiting
-//! fails with the reason.
+//! fails with the reason. A thread of a threaded worker that fails says so
+//! on a `BroadcastChannel` named like its worker (see `pool`): the worker
+//! is ended, and it and every later request fail with the reason.
 
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -43,7 +45,7 @@ thread_local! {
 /// with `why`.
 pub fn cancel_starting(why: &str) {
     if let Some((worker, state)) = STARTING.with(|s| s.borrow_mut().take()) {
-        worker.terminate();
+        end(&worker, &state);
         fail_waiting(&state, why);
     }
 }
@@ -62,6 +64,18 @@ struct Shared {
     waiting: HashMap<u64, Waiter>,
     on_stage: Option<OnStage>,
     on_progress: Option<OnProgress>,
+    /// Where the worker's threads say they failed.
+    threads_channel: Option<web_sys::BroadcastChannel>,
+    /// Why the worker was ended by a failed thread: every request fails so.
+    dead: Option<String>,
+}
+
+/// Terminates `worker` and stops hearing its threads.
+fn end(worker: &web_sys::Worker, state: &Rc<RefCell<Shared>>) {
+    worker.terminate();
+    if let Some(c) = state.borrow_mut().threads_channel.take() {
+        c.close();
+    }
 }
 
 /// Hears a stage: the request's id (`0` while loading) and the stage.
@@ -139,26 +153,33 @@ impl Mapper {
             on_progress: Some(on_progress),
             ..Shared::default()
         }));
-        let urls = super::script::urls();
+        let builds = super::script::builds();
         let mut started = Err(String::new());
-        for (i, url) in urls.iter().enumerate() {
-            let worker = web_sys::Worker::new(url).map_err(|e| {
+        for (i, &build) in builds.iter().enumerate() {
+            let url = build.url;
+            // Unique to this worker: its threads' channel to the page.
+            let name = format!("mapit-worker-{}", (js_sys::Math::random() * 1e15) as u64);
+            let options = web_sys::WorkerOptions::new();
+            options.set_name(&name);
+            let worker = web_sys::Worker::new_with_options(url, &options).map_err(|e| {
                 format!("The Mapper worker ({url}) could not start: {}", js_text(e))
             })?;
             STARTING.with(|s| *s.borrow_mut() = Some((worker.clone(), state.clone())));
-            started = Self::listen(&worker, &state).await.map(|()| (worker, *url));
+            started = Self::listen(&worker, &name, &state)
+                .await
+                .map(|()| (worker, build));
             let cancelled = STARTING.with(|s| s.borrow().is_none());
             // A build this site lacks (its script missing) fails here,
             // before any request: the next one is tried.
-            if started.is_ok() || cancelled || i + 1 == urls.len() {
+            if started.is_ok() || cancelled || i + 1 == builds.len() {
                 break;
             }
         }
         let started = match started {
-            Ok((worker, url)) => Self::load(worker, state, weights, source, force_cpu, threads)
+            Ok((worker, build)) => Self::load(worker, state, weights, source, force_cpu, threads)
                 .await
                 .map(|mut m| {
-                    if let Some(why) = super::script::why_one_thread(url) {
+                    if let Some(why) = build.one_thread {
                         if m.loaded.backend == "cpu" {
                             m.loaded.note = format!("{} One thread: {why}.", m.loaded.note);
                         }
@@ -172,8 +193,13 @@ impl Mapper {
         started
     }
 
-    /// Hears `worker`'s messages and errors, and waits until it listens.
-    async fn listen(worker: &web_sys::Worker, state: &Rc<RefCell<Shared>>) -> Result<(), String> {
+    /// Hears `worker`'s messages and errors, and its threads' failures on
+    /// the channel `name`, and waits until it listens.
+    async fn listen(
+        worker: &web_sys::Worker,
+        name: &str,
+        state: &Rc<RefCell<Shared>>,
+    ) -> Result<(), String> {
         let s = state.clone();
         let on_message =
             Closure::<dyn FnMut(web_sys::MessageEvent)>::new(move |e: web_sys::MessageEvent| {
@@ -194,11 +220,29 @@ impl Mapper {
             });
         worker.set_onerror(Some(on_error.as_ref().unchecked_ref()));
         on_error.forget();
+        if let Ok(channel) = web_sys::BroadcastChannel::new(name) {
+            let (s, w) = (state.clone(), worker.clone());
+            let on_thread = Closure::<dyn FnMut(web_sys::MessageEvent)>::new(
+                move |e: web_sys::MessageEvent| {
+                    let why = format!(
+                        "A thread of the Mapper worker failed ({}), so the worker was stopped; \
+                         reload the page with ?threads=1 to run Mapper on one thread.",
+                        js_text(e.data())
+                    );
+                    end(&w, &s);
+                    s.borrow_mut().dead = Some(why.clone());
+                    fail_waiting(&s, &why);
+                },
+            );
+            channel.set_onmessage(Some(on_thread.as_ref().unchecked_ref()));
+            on_thread.forget();
+            state.borrow_mut().threads_channel = Some(channel);
+        }
 
         // A message the worker's wasm is not yet listening for is lost:
         // wait until it says it is.
         if let Err(e) = request(state, STARTED, || Ok(())).await {
-            worker.terminate();
+            end(worker, state);
             return Err(e);
         }
         Ok(())
@@ -224,11 +268,11 @@ impl Mapper {
         let loaded = match request(&state, LOADING, || load.post(&worker)).await {
             Ok(FromWorker::Ready(l)) => l,
             Ok(_) => {
-                worker.terminate();
+                end(&worker, &state);
                 return Err(OUT_OF_TURN.to_string());
             }
             Err(e) => {
-                worker.terminate();
+                end(&worker, &state);
                 return Err(e);
             }
         };
@@ -279,14 +323,14 @@ impl Mapper {
     /// Stops the worker at once, whatever it is doing; every request still
     /// waiting fails with `why`.
     pub fn terminate(&self, why: &str) {
-        self.worker.terminate();
+        end(&self.worker, &self.state);
         fail_waiting(&self.state, why);
     }
 }
 
 impl Drop for Mapper {
     fn drop(&mut self) {
-        self.worker.terminate();
+        end(&self.worker, &self.state);
     }
 }
 
@@ -296,6 +340,9 @@ async fn request(
     id: u64,
     send: impl FnOnce() -> Result<(), JsValue>,
 ) -> Result<FromWorker, String> {
+    if let Some(why) = state.borrow().dead.clone() {
+        return Err(why);
+    }
     let slot: Rc<RefCell<Option<Result<FromWorker, String>>>> = Rc::new(RefCell::new(None));
     let promise = {
         let slot = slot.clone();

@@ -17,6 +17,12 @@
 //! fail to start, the pool is the worker's thread alone. The thread script
 //! is `web/thread.js`; the page picks this build only where it is
 //! cross-origin isolated (shared memory needs it).
+//!
+//! A thread that traps later (a panic, memory that cannot grow) leaves the
+//! work rayon gave it undone, and the worker's thread waiting for it,
+//! blocked: the worker can hear nothing any more. So a thread tells the
+//! page itself, on the `BroadcastChannel` named after the worker (the page
+//! names each worker it starts), and the page ends the worker.
 
 use std::sync::{mpsc, Mutex};
 
@@ -94,6 +100,10 @@ static BUILDERS: Mutex<Option<mpsc::Receiver<rayon::ThreadBuilder>>> = Mutex::ne
 
 /// Starts `n - 1` workers, each waiting in [`BUILDERS`] for its thread.
 async fn spawn(n: usize) -> Result<(), String> {
+    // The page's channel for this worker's threads is the worker's name.
+    let channel = js_sys::global()
+        .unchecked_into::<web_sys::DedicatedWorkerGlobalScope>()
+        .name();
     let mut ready = Vec::with_capacity(n);
     for i in 1..n {
         let options = web_sys::WorkerOptions::new();
@@ -111,11 +121,12 @@ async fn spawn(n: usize) -> Result<(), String> {
             }
         });
         let job = Box::into_raw(Box::new(job)) as u32;
-        let msg = Array::of4(
+        let msg = Array::of5(
             &GLUE_URL.into(),
             &wasm_bindgen::module(),
             &wasm_bindgen::memory(),
             &job.into(),
+            &JsValue::from_str(&channel),
         );
         worker.post_message(&msg).map_err(|e| {
             format!(
@@ -133,14 +144,34 @@ async fn spawn(n: usize) -> Result<(), String> {
 }
 
 /// Resolves when thread `i`'s worker says its module runs; rejects with
-/// its error when it fails to load.
+/// its error when it fails to load. Either way its handlers are then
+/// removed: what a thread says later goes to the page.
 fn heard_ready(worker: &web_sys::Worker, i: usize) -> js_sys::Promise {
     let worker = worker.clone();
     js_sys::Promise::new(&mut |resolve, reject| {
-        let on_message = Closure::once_into_js(move |_: web_sys::MessageEvent| {
-            let _ = resolve.call0(&JsValue::NULL);
+        let reject_ = reject.clone();
+        let w = worker.clone();
+        let on_message = Closure::once_into_js(move |e: web_sys::MessageEvent| {
+            w.set_onmessage(None);
+            w.set_onerror(None);
+            // `web/thread.js` says "ready", or why it could not start.
+            match e.data().as_string().as_deref() {
+                Some("ready") => resolve.call0(&JsValue::NULL),
+                _ => reject_.call1(
+                    &JsValue::NULL,
+                    &format!(
+                        "thread {i} failed to start: {}",
+                        crate::net::js_text(e.data())
+                    )
+                    .into(),
+                ),
+            }
+            .ok();
         });
+        let w = worker.clone();
         let on_error = Closure::once_into_js(move |e: web_sys::ErrorEvent| {
+            w.set_onmessage(None);
+            w.set_onerror(None);
             let _ = reject.call1(
                 &JsValue::NULL,
                 &format!("thread {i} failed to load: {}", e.message()).into(),

@@ -53,30 +53,41 @@ pub fn is_cross_origin_isolated() -> bool {
         .unwrap_or(false)
 }
 
-/// The worker scripts this browser can run, best first.
-pub(crate) fn urls() -> Vec<&'static str> {
-    let relaxed = has_relaxed_simd();
-    let mut urls = Vec::with_capacity(2);
-    if is_cross_origin_isolated() {
-        urls.push(if relaxed {
-            THREADS_RELAXED_URL
-        } else {
-            THREADS_URL
-        });
-    }
-    urls.push(if relaxed { RELAXED_URL } else { SIMD_URL });
-    urls
+/// A build of the worker the page may start.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Build {
+    /// Its loader script.
+    pub url: &'static str,
+    /// Why the model runs on one thread in it (`None`: threaded).
+    pub one_thread: Option<&'static str>,
 }
 
-/// Why the page runs the model on one thread, for its note.
-pub(crate) fn why_one_thread(url: &str) -> Option<&'static str> {
-    if url == THREADS_URL || url == THREADS_RELAXED_URL {
-        None
-    } else if !is_cross_origin_isolated() {
-        Some("threads need a cross-origin isolated page (COOP and COEP headers)")
-    } else {
-        Some("this site has no threaded build")
+/// The worker builds this browser can run, best first.
+pub(crate) fn builds() -> Vec<Build> {
+    let relaxed = has_relaxed_simd();
+    let isolated = is_cross_origin_isolated();
+    let mut builds = Vec::with_capacity(2);
+    if isolated {
+        builds.push(Build {
+            url: if relaxed {
+                THREADS_RELAXED_URL
+            } else {
+                THREADS_URL
+            },
+            one_thread: None,
+        });
     }
+    builds.push(Build {
+        url: if relaxed { RELAXED_URL } else { SIMD_URL },
+        // Reached on an isolated page only when the threaded build did not
+        // start: its script is missing.
+        one_thread: Some(if isolated {
+            "this site has no threaded build"
+        } else {
+            "threads need a cross-origin isolated page (COOP and COEP headers)"
+        }),
+    });
+    builds
 }
 
 #[cfg(test)]

@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+pub use mapit_fixtures::Scratch;
+
 /// The repository's fixtures folder.
 pub fn fixtures() -> PathBuf {
     mapit_fixtures::dir()
@@ -17,12 +19,10 @@ pub fn mapit(args: &[&str]) -> Output {
         .expect("run mapit")
 }
 
-/// A fresh, empty temporary directory unique to this test process.
-pub fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mapit-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh, empty temporary directory unique to this test process,
+/// removed when the test passes.
+pub fn tmp(name: &str) -> Scratch {
+    Scratch::new(&format!("cli-{name}"))
 }
 
 /// Runs `tests/site/check-site.mjs` in headless Chromium when Node, the

@@ -11,6 +11,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::UNIX_EPOCH;
 
+use mapit_core::fnv::Fnv1a;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
@@ -71,21 +72,12 @@ impl<T> SiteState<T> {
 /// texts, and files by size and modification time (which a file written in
 /// place, or replaced by a rename, changes; and a folder's time changes
 /// whenever a file is added, removed or renamed into it).
-#[derive(Clone, Debug)]
-pub struct Fingerprint(u64);
-
-impl Default for Fingerprint {
-    fn default() -> Self {
-        Fingerprint(0xcbf2_9ce4_8422_2325)
-    }
-}
+#[derive(Clone, Debug, Default)]
+pub struct Fingerprint(Fnv1a);
 
 impl Fingerprint {
     fn bytes(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 ^= b as u64;
-            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
-        }
+        self.0.write(bytes);
     }
 
     /// Adds a text (with its length, so `ab`+`c` and `a`+`bc` differ).
@@ -116,7 +108,7 @@ impl Fingerprint {
 
     /// The digest, as 16 hex digits.
     pub fn finish(&self) -> String {
-        format!("{:016x}", self.0)
+        format!("{:016x}", self.0.finish())
     }
 }
 
