@@ -17,7 +17,8 @@
 // The overview, a gallery, a sample and the map are then opened again from
 // file://. The map is checked three ways: as this browser starts (WebGL or
 // not), with WebGL taken away (the SVG fallback must show), and in a
-// second browser with SwiftShader's WebGL (MapLibre must draw the points).
+// second browser with SwiftShader's WebGL (MapLibre must draw the points,
+// and a place split into tiles of points must get them all loaded).
 // Nothing is fetched from the network: the site is built with --no-tiles,
 // and links to other hosts are checked for https only.
 //
@@ -198,7 +199,7 @@ async function main() {
   const { server, origin } = await serve(opts);
   const base = origin + PREFIX;
   const launched = [];
-  const counts = { http: 0, file: 0, links: 0, images: 0, external: 0, app: 0, dataset: 0 };
+  const counts = { http: 0, file: 0, links: 0, images: 0, external: 0, app: 0, dataset: 0, tiles: 0 };
   let mode = 'unknown';
   let webglMode = 'unknown';
   try {
@@ -303,9 +304,24 @@ async function main() {
       if (webglMode === 'maplibre') {
         const drawn = await page.evaluate(() => document.querySelector('#map canvas.maplibregl-canvas') !== null);
         if (!drawn) errors.push('MapLibre reported ready but there is no canvas');
-        // Give tiles-free rendering a moment, then look for coloured pixels
-        // of the points.
-        await page.waitForTimeout(500);
+        // A place of more positions than one points file holds carries an
+        // overview and loads its tiles as the view takes them in; the
+        // first view holds the whole site, so with every tile loaded (while
+        // they stay under the map's budget) every image is shown.
+        const tiled = await page.evaluate(() => (window.mapitPoints || []).filter((p) => (p.tiles || []).length).length);
+        if (tiled) {
+          const all = await page.waitForFunction(
+            () => /^(\d+) of \1 images shown/.test(document.getElementById('map-status').textContent),
+            null,
+            { timeout: 60000 },
+          ).then(() => true, () => false);
+          const status = await page.evaluate(() => document.getElementById('map-status').textContent);
+          counts.tiles = await page.evaluate(() => performance.getEntriesByType('resource')
+            .filter((r) => /\/points-[^/]+\/\d+\.js$/.test(r.name)).length);
+          if (!all || !counts.tiles) errors.push(`the tiles of ${tiled} tiled place(s) did not all load: "${status}"`);
+        }
+        // Two frames: the points drawn before the screenshot.
+        await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
       } else {
         const status = await page.evaluate(() => document.getElementById('map-status').textContent);
         errors.push(`MapLibre did not start with SwiftShader WebGL: ${status}`);
@@ -324,7 +340,7 @@ async function main() {
   console.log(
     `site check: ${counts.http} pages over HTTP, ${counts.file} from file://, ${counts.links} links `
     + `(${counts.external} to other hosts, ${counts.app} to the app, ${counts.dataset} to the dataset), ${counts.images} images; `
-    + `map as launched: ${mode}, with SwiftShader WebGL: ${webglMode}`,
+    + `map as launched: ${mode}, with SwiftShader WebGL: ${webglMode}${counts.tiles ? ` (${counts.tiles} tiles of points loaded)` : ''}`,
   );
   if (opts.screenshots) console.log(`screenshots in ${opts.screenshots}`);
   if (problems.length) {

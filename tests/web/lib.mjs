@@ -5,6 +5,7 @@
 import fs from 'node:fs';
 import http from 'node:http';
 import path from 'node:path';
+import vm from 'node:vm';
 import zlib from 'node:zlib';
 
 // Headless Chromium as every step launches it; a step adds its own flags
@@ -19,20 +20,16 @@ export const TYPES = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 
   '.json': 'application/json', '.pbf': 'application/octet-stream', '.jpg': 'image/jpeg', '.png': 'image/png' };
 
 // The headers dist/_headers (web/_headers) gives a path, as a host that
-// reads the file sends them: `(path) => ({ name: value, ... })`.
+// reads the file sends them: `(path) => ({ name: value, ... })`. The file
+// is read by the app's own service worker's parser (dist/isolate.js, run
+// here with its event hooks unused), so the tests and the app agree.
 export function headersFile(dist) {
-  const rules = [];
-  for (const line of fs.readFileSync(`${dist}/_headers`, 'utf8').split('\n')) {
-    if (line.startsWith('/')) {
-      const glob = line.trim().replace(/[.+?^${}()|[\]\\]/g, '\\$&').replace(/\*/g, '.*');
-      rules.push({ re: new RegExp(`^${glob}$`), set: {} });
-    } else if (/^\s+\S/.test(line) && rules.length && line.includes(':')) {
-      const i = line.indexOf(':');
-      rules.at(-1).set[line.slice(0, i).trim().toLowerCase()] = line.slice(i + 1).trim();
-    }
-  }
+  const worker = { self: { addEventListener() {} } };
+  vm.runInNewContext(fs.readFileSync(`${dist}/isolate.js`, 'utf8'), worker);
+  const rules = worker.parse(fs.readFileSync(`${dist}/_headers`, 'utf8'));
   if (!rules.length) throw new Error(`${dist}/_headers has no rules`);
-  return (p) => Object.assign({}, ...rules.filter((r) => r.re.test(p)).map((r) => r.set));
+  return (p) => Object.fromEntries(rules.filter((r) => r.re.test(p))
+    .flatMap((r) => r.set.map(([name, value]) => [name.toLowerCase(), value])));
 }
 
 // dist/ served on 127.0.0.1 as a static host serves it: `headers(path)`

@@ -18,6 +18,9 @@ use mapit_bev::{visibility_mask, BevRenderer, Style};
 use mapit_core::mask::{MASK_SIZE, NUM_CLASSES};
 use mapit_core::npy::{encode, Dtype};
 use mapit_core::{BevClass, BevMask, Pose, VisibilityMask};
+use mapit_site::escape::slug;
+use mapit_site::mapdata::{place_points, MapPoint, TILE_POINTS};
+use mapit_site::urls::{points_path, points_tile_path, points_tiles_dir};
 use mapit_table::{Column, Table};
 
 /// A make that would run script if a page printed it as HTML.
@@ -670,6 +673,47 @@ fn no_app_no_app_link_and_no_broken_link() {
     assert!(!page.contains("app-link") && !page.contains("app/index.html"));
     assert!(!out.join("app").exists());
     assert_eq!(broken_links(&out), Vec::<String>::new());
+}
+
+/// A place of more positions than one points file takes
+/// ([`TILE_POINTS`]): its script carries an overview and names tiles, which
+/// the map loads as its view takes them in. The two-sample site's points
+/// are replaced by what `mapit_site::mapdata` makes of 45,000 positions
+/// around Lund (the site's own generator, with its own split names); the
+/// browser check waits until the map shows every one of them.
+#[test]
+fn the_map_loads_a_big_places_tiles() {
+    let root = tmp("site-tiles");
+    let dataset = two_sample_dataset(&root);
+    let out = root.join("site");
+    let o = run_site(&dataset, &out, &["--no-tiles", "-q"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let script = std::fs::read_to_string(out.join(points_path("lund"))).unwrap();
+    let json = script
+        .split_once(".push(")
+        .and_then(|(_, j)| j.trim_end().strip_suffix(");"))
+        .expect("a points script");
+    let data: serde_json::Value = serde_json::from_str(json).unwrap();
+    let splits: Vec<String> = serde_json::from_value(data["splits"].clone()).unwrap();
+    let n = 45_000;
+    let points: Vec<MapPoint> = (0..n)
+        .map(|i| MapPoint {
+            id_slug: ["11", "22"][i % 2].into(),
+            split: i % splits.len().max(1),
+            lat: 55.69 + (i / 300) as f64 * 1e-4,
+            lon: 13.18 + (i % 300) as f64 * 1e-4,
+        })
+        .collect();
+    let dir = points_tiles_dir("lund");
+    let made = place_points("lund", &slug("lund"), &splits, &points, &format!("{dir}/"));
+    assert!(made.tiles.len() >= 3, "{} tiles", made.tiles.len());
+    assert!(made.tiles.len() * TILE_POINTS >= n);
+    std::fs::write(out.join(points_path("lund")), &made.script).unwrap();
+    std::fs::create_dir_all(out.join(&dir)).unwrap();
+    for (i, tile) in made.tiles.iter().enumerate() {
+        std::fs::write(out.join(points_tile_path("lund", i)), tile).unwrap();
+    }
+    browser_check(&out);
 }
 
 /// `mapit site --app DIR` copies the app into the site; the sample pages'
