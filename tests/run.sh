@@ -38,6 +38,7 @@ wait_for_tools() {
     exit 1
   fi
   tail -n 3 "$tools_log"
+  rm -f "$tools_log"
 }
 
 if ! rustup target list --installed | grep -qx wasm32-unknown-unknown; then

@@ -38,7 +38,11 @@ export CARGO_TARGET_DIR
 (cd web && cargo test --locked)
 # Component tests in the browser (web/tests/browser.rs): wasm-bindgen-test
 # through Debian's chromedriver; web/webdriver.json carries Chromium's flags.
-(cd web && CHROMEDRIVER="$(command -v chromedriver)" \
+# The Chromium it starts leaves its scratch folders (~100 MB) in TMPDIR
+# when it is ended: a folder of ours, removed afterwards whatever happens.
+browser_tmp=$(mktemp -d "${TMPDIR:-/tmp}/mapit-web-browser.XXXXXX")
+trap 'rm -rf "$browser_tmp"' EXIT
+(cd web && TMPDIR="$browser_tmp" CHROMEDRIVER="$(command -v chromedriver)" \
   CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner \
   cargo test --locked --target wasm32-unknown-unknown --test browser)
 trunk --config trunk.toml build --release
