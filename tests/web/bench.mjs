@@ -33,7 +33,7 @@ import path from 'node:path';
 
 import { chromium } from 'playwright-core';
 
-import { BASE_ARGS, bytesOf, headersFile, maxDiff, npyData, png, serveDist, state, withoutRelaxedSimd } from './lib.mjs';
+import { BASE_ARGS, bytesOf, headersFile, maxDiff, npyData, png, runScratch, serveDist, state, withoutRelaxedSimd } from './lib.mjs';
 
 function args(argv) {
   const o = { chromium: '/usr/bin/chromium', photos: 'lund-03,lund-04,lund-05', threads: '1,2', workers: 'threads,relaxed,simd128' };
@@ -45,10 +45,7 @@ function args(argv) {
 }
 
 const opts = args(process.argv);
-const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'mapit-web-bench-'));
-// Chromium's own scratch folders (left in /tmp when it is killed) go in
-// ours, which is removed at the end.
-process.env.TMPDIR = tmp;
+const tmp = runScratch('web-bench');
 const WEIGHTS_PATH = '/bench/weights.safetensors';
 
 // dist/ as built, its config naming the benchmark's weights; with

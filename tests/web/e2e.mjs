@@ -59,11 +59,10 @@
 
 import { spawn, execFileSync } from 'node:child_process';
 import fs from 'node:fs';
-import os from 'node:os';
 import path from 'node:path';
 import zlib from 'node:zlib';
 
-import { BASE_ARGS, bytesOf, headersFile, maxDiff, npyData, png, serveDist, state, withoutRelaxedSimd } from './lib.mjs';
+import { BASE_ARGS, bytesOf, headersFile, maxDiff, npyData, png, runScratch, serveDist, state, withoutRelaxedSimd } from './lib.mjs';
 import { chromium } from 'playwright-core';
 
 const WEBGPU = '--enable-unsafe-webgpu';
@@ -84,10 +83,7 @@ function args(argv) {
 
 const opts = args(process.argv);
 fs.mkdirSync(opts.out, { recursive: true });
-const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'mapit-web-e2e-'));
-// Chromium's own scratch folders (left in /tmp when it is killed) go in
-// ours, which is removed at the end.
-process.env.TMPDIR = tmp;
+const tmp = runScratch('web-e2e');
 let failures = 0;
 let step = '';
 const log = (...a) => console.log(...a);

@@ -4,9 +4,19 @@
 
 import fs from 'node:fs';
 import http from 'node:http';
+import os from 'node:os';
 import path from 'node:path';
 import vm from 'node:vm';
 import zlib from 'node:zlib';
+
+// A fresh temporary folder for a run (`mapit-<name>-XXXXXX`), which the
+// run removes at its end; Chromium's own scratch folders, which it leaves
+// in the temporary folder when it is killed, go in it too (TMPDIR).
+export function runScratch(name) {
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), `mapit-${name}-`));
+  process.env.TMPDIR = dir;
+  return dir;
+}
 
 // Headless Chromium as every step launches it; a step adds its own flags
 // (WebGPU on, hosts unresolvable, ...).

@@ -149,11 +149,16 @@ async fn spawn(n: usize) -> Result<(), String> {
 fn heard_ready(worker: &web_sys::Worker, i: usize) -> js_sys::Promise {
     let worker = worker.clone();
     js_sys::Promise::new(&mut |resolve, reject| {
-        let reject_ = reject.clone();
-        let w = worker.clone();
+        let done = {
+            let w = worker.clone();
+            move || {
+                w.set_onmessage(None);
+                w.set_onerror(None);
+            }
+        };
+        let (done_, reject_) = (done.clone(), reject.clone());
         let on_message = Closure::once_into_js(move |e: web_sys::MessageEvent| {
-            w.set_onmessage(None);
-            w.set_onerror(None);
+            done_();
             // `web/thread.js` says "ready", or why it could not start.
             match e.data().as_string().as_deref() {
                 Some("ready") => resolve.call0(&JsValue::NULL),
@@ -168,10 +173,8 @@ fn heard_ready(worker: &web_sys::Worker, i: usize) -> js_sys::Promise {
             }
             .ok();
         });
-        let w = worker.clone();
         let on_error = Closure::once_into_js(move |e: web_sys::ErrorEvent| {
-            w.set_onmessage(None);
-            w.set_onerror(None);
+            done();
             let _ = reject.call1(
                 &JsValue::NULL,
                 &format!("thread {i} failed to load: {}", e.message()).into(),
