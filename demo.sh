@@ -6,8 +6,8 @@
 # On a fresh machine it first installs what the build needs (the wasm32
 # target, trunk 0.21.14, wasm-bindgen-cli 0.2.130; ~15 min once on 2 cores;
 # the pinned nightly for the worker's threaded build, scripts/threaded-worker.sh),
-# then builds dist/ and serves it at http://127.0.0.1:PORT/ with Python's
-# static file server, sending dist/_headers' COOP/COEP (scripts/serve.py).
+# then builds dist/ and serves it at http://127.0.0.1:PORT/ with a small
+# Node static server that sends dist/_headers' COOP/COEP (scripts/serve.mjs).
 # Without a Mapillary token (and with --weights) nothing else is contacted:
 # the page runs on static/sample/ (Helsinki OSM, Lund photos). With
 # --weights (default: static/weights/mapper.safetensors when present), Mapper's
@@ -53,4 +53,4 @@ with open("dist/config.json", "w") as f:
 PY
 fi
 echo "mapit demo: open http://127.0.0.1:$port/ (Ctrl-C stops it)"
-exec python3 scripts/serve.py dist "$port"
+exec node scripts/serve.mjs dist "$port"

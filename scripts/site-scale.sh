@@ -9,6 +9,9 @@
 #   PLACE_PAIRS  pairs per place (default 10000; a size below it is one place)
 #   MODE         link (the site inside the dataset, --link-dataset; default)
 #                or copy (a site published alone)
+#   MASKS        npy (what mapit writes; default) or npz (the seed's masks
+#                rewritten by numpy's savez_compressed, as MIA's BEV stage
+#                stores them)
 #   PROFILE      release (default) or debug
 #   MAPIT        a mapit binary to use instead of building one
 #
@@ -18,8 +21,9 @@
 # ids (dump.json, the metadata table and splits.json rewritten with them,
 # positions spread over the place), so it costs directory entries, not
 # bytes. Printed per size: CPU (user + sys) and wall time per pair, peak
-# memory, bytes and files the site holds per pair, and the second run's
-# time; then largest/smallest of each (1.00 for a per-pair figure is
+# memory, bytes and files the site holds per pair, the second run's time,
+# and a third run's under a new title (every page made again, the places'
+# statistics and pictures kept); then largest/smallest of each (1.00 for a per-pair figure is
 # linear; memory is per place, so it should stay flat).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -27,6 +31,7 @@ sizes=("$@")
 [ ${#sizes[@]} -gt 0 ] || sizes=(20000 200000)
 place_pairs=${PLACE_PAIRS:-10000}
 mode=${MODE:-link}
+masks=${MASKS:-npy}
 profile=${PROFILE:-release}
 if [ -z "${MAPIT:-}" ]; then
   flag=$([ "$profile" = release ] && echo --release || echo)
@@ -49,12 +54,22 @@ MAPILLARY_TOKEN="MLY|4242424242|siteScaleToken0123456789abcdef0" \
   "$MAPIT" curate --config "$work/c.toml" --out "$work/seed" -q >"$work/curate.log" 2>&1
 kill "$standin" 2>/dev/null || true
 standin=
+if [ "$masks" = npz ]; then
+  python3 - "$work/seed" <<'PY'
+import glob, os, sys
+import numpy as np
+for f in glob.glob(os.path.join(sys.argv[1], "*", "*", "*.npy")):
+    if os.path.basename(os.path.dirname(f)) in ("semantic_masks", "flood_fill"):
+        np.savez_compressed(f[:-4] + ".npz", np.load(f))
+        os.remove(f)
+PY
+fi
 
 grow() { # pairs, dir
-  python3 - "$work/seed" "$1" "$2" "$place_pairs" <<'PY'
+  python3 - "$work/seed" "$1" "$2" "$place_pairs" "$masks" <<'PY'
 import json, os, sys
 import pyarrow as pa, pyarrow.parquet as pq
-seed, pairs, out, per_place = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4])
+seed, pairs, out, per_place, ext = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), sys.argv[5]
 samples, metas = [], {}
 for place in sorted(os.listdir(seed)):
     d = os.path.join(seed, place)
@@ -85,7 +100,7 @@ for p in range(n_places):
         key = f"{new}_undistorted"
         os.link(os.path.join(src, "images", f"{sid}_undistorted.jpg"), os.path.join(d, "images", key + ".jpg"))
         for sub in ("semantic_masks", "flood_fill"):
-            os.link(os.path.join(src, sub, f"{sid}.npy"), os.path.join(d, sub, f"{new}.npy"))
+            os.link(os.path.join(src, sub, f"{sid}.{ext}"), os.path.join(d, sub, f"{new}.{ext}"))
         # Sequences of 100 images, 5 m apart; sequences 40 m apart: a
         # place of 10,000 pairs covers about 0.5 km by 4 km.
         lat, lon = view["latlong"]
@@ -106,13 +121,14 @@ json.dump(splits, open(os.path.join(out, "splits.json"), "w"))
 PY
 }
 
-run() { # label, dataset, site
-  local extra=()
+run() { # label, dataset, site, more arguments
+  local label=$1 data=$2 site=$3 extra=()
+  shift 3
   [ "$mode" = link ] && extra=(--link-dataset)
-  /usr/bin/time -f "%e %U %S %M" -o "$work/$1.time" \
-    "$MAPIT" site "$2" -o "$3" --no-tiles "${extra[@]}" >"$work/$1.out" 2>"$work/$1.err" || {
-    echo "mapit site failed ($1):" >&2
-    tail -5 "$work/$1.err" >&2
+  /usr/bin/time -f "%e %U %S %M" -o "$work/$label.time" \
+    "$MAPIT" site "$data" -o "$site" --no-tiles "${extra[@]}" "$@" >"$work/$label.out" 2>"$work/$label.err" || {
+    echo "mapit site failed ($label):" >&2
+    tail -5 "$work/$label.err" >&2
     exit 1
   }
 }
@@ -125,6 +141,7 @@ for n in "${sizes[@]}"; do
   sync
   run "first-$n" "$data" "$site"
   run "second-$n" "$data" "$site"
+  run "retitled-$n" "$data" "$site" --title "Renamed"
   python3 - "$site" "$n" >"$work/size-$n" <<'PY'
 import os, sys
 site, n = sys.argv[1], int(sys.argv[2])
@@ -136,6 +153,7 @@ for root, _, names in os.walk(site):
 print(files, size)
 PY
   grep "^site of" "$work/second-$n.err" >"$work/second-$n.line" || true
+  grep "^site of" "$work/retitled-$n.err" >"$work/retitled-$n.line" || true
   rm -rf "$site" "$data"
 done
 
@@ -147,16 +165,18 @@ def t(label):
     return float(e), float(u) + float(s), int(m)
 flags = sorted({f for line in open("/proc/cpuinfo") if line.startswith("flags") for f in line.split()[2:]}
                & {"sse4_2", "avx", "avx2", "fma", "bmi2", "avx512f", "avx512bw", "avx512vl"})
-print(f"mapit site ({mode} mode), {os.cpu_count()} cores ({' '.join(flags)}), {per_place} pairs a place, load {os.getloadavg()[0]:.1f}:")
+print(f"mapit site ({mode} mode, .{os.environ.get('MASKS', 'npy')} masks), {os.cpu_count()} cores ({' '.join(flags)}), {per_place} pairs a place, load {os.getloadavg()[0]:.1f}:")
 rows = {}
 for n in sizes:
     wall, cpu, rss = t(f"first-{n}")
     wall2, cpu2, _ = t(f"second-{n}")
+    wall3, cpu3, _ = t(f"retitled-{n}")
     files, size = map(int, open(f"{work}/size-{n}").read().split())
     rows[n] = (cpu / n * 1e3, wall / n * 1e3, rss / 1024, size / n / 1024, files / n, wall2, cpu2)
     print(f"  {n:>7} pairs: CPU {rows[n][0]:.2f} ms/pair, wall {rows[n][1]:.2f} ms/pair ({wall:.0f} s), peak memory {rows[n][2]:.0f} MiB, "
           f"{rows[n][3]:.1f} KiB and {rows[n][4]:.2f} files a pair; second run {wall2:.2f} s wall, {cpu2:.2f} s CPU")
     print(f"           second run: {open(f'{work}/second-{n}.line').read().strip()}")
+    print(f"           under a new title: CPU {cpu3 / n * 1e3:.2f} ms/pair, wall {wall3:.1f} s: {open(f'{work}/retitled-{n}.line').read().strip()}")
 if len(sizes) > 1:
     a, b = sizes[0], sizes[-1]
     names = ["CPU/pair", "wall/pair", "peak memory", "bytes/pair", "files/pair", "second run wall"]

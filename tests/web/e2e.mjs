@@ -853,29 +853,86 @@ async function cpuFallback(origin, shared) {
   await ctx.close();
 }
 
-// A pool thread of the threaded worker that traps once it runs (its job
-// pointer past the end of the wasm memory: what a panic or a memory that
-// cannot grow does in a thread) may leave the worker's own thread blocked
-// on its work, hearing nothing: the thread tells the page, which stops the
-// worker and says why.
+// The threaded worker's pool threads failing, at the three moments that
+// differ. A thread that fails to start (here its glue script is missing)
+// is heard before the pool is built: the worker runs on one thread and
+// says why. A thread that traps once it runs (its job pointer past the end
+// of the wasm memory: what a panic or a memory that cannot grow does in a
+// thread) may leave the worker's own thread blocked on its work, hearing
+// nothing: the thread tells the page, which stops the worker and says why,
+// during the weights' load here. And one that fails between predictions
+// (told to the page on its channel by the test, as web/thread.js tells a
+// trap: a running thread's own event loop is blocked in wasm, so no test
+// code can make it trap later): the page says so at once, and the next
+// photo's request fails with the same reason instead of waiting on a
+// worker that is gone.
 async function threadFault(origin, shared) {
-  shared.threadFault = path.join(tmp, 'fault-thread.js');
-  fs.writeFileSync(shared.threadFault, `importScripts('./real-thread.js');
+  const thread = (name, body) => {
+    shared.threadFault = path.join(tmp, name);
+    fs.writeFileSync(shared.threadFault, `importScripts('./real-thread.js');
 const run = self.onmessage;
-self.onmessage = (e) => run({ data: [...e.data.slice(0, 3), 0xfffffff0, ...e.data.slice(4)] });
+const trap = (e) => run({ data: [...e.data.slice(0, 3), 0xfffffff0, ...e.data.slice(4)] });
+${body}
 `);
-  const ctx = await launch([]);
+  };
+  const failure = () => [...document.querySelectorAll('.error, #pred-text')].map((e) => e.textContent).join(' | ');
+  const saidThreadFailed = (text) => /A thread of the Mapper worker failed \(mapit-thread-1: /.test(text) && /threads=1/.test(text);
+  // A context each: the thread script is not taken from an earlier cache.
+  const step = async (body) => {
+    const ctx = await launch([]);
+    try {
+      await body(await ctx.newPage());
+    } finally {
+      await ctx.close();
+    }
+  };
   try {
-    const page = await ctx.newPage();
-    await page.goto(`${origin}/?threads=2#image=lund-03`);
-    const said = () => /A thread of the Mapper worker failed/.test(document.body.innerText);
-    const ok = await waitFor(page, said, null, 'a thread failure', 180000);
-    const text = await page.evaluate(() => [...document.querySelectorAll('.error, #pred-text')].map((e) => e.textContent).join(' | '));
-    check(ok && /mapit-thread-1/.test(text) && /threads=1/.test(text),
-      `a pool thread that traps stops the worker, and the page says why: "${text}"`);
+    thread('no-glue-thread.js', "self.onmessage = (e) => run({ data: ['./no-such-glue.js', ...e.data.slice(1)] });");
+    await step(async (page) => {
+      await page.goto(`${origin}/?threads=2#image=lund-03`);
+      check(await waitFor(page, () => (window.mapitState?.predictedFor || '').startsWith('lund-03@'), null, 'prediction, a thread failed to start', 300000),
+        'a pool thread that fails to start leaves the worker on one thread, which predicts');
+      const note = await page.locator('#backend').textContent();
+      check((await state(page, 'threads')) === 1 && /on 1 thread\(s\) \(thread 1 failed to start: mapit-thread-1: /.test(note),
+        `…and the note says so: "${note}"`);
+      await predictionMatchesCli(page, opts.weights, 'sample photo, the pool fallen back to one thread');
+    });
+
+    thread('fault-thread.js', 'self.onmessage = trap;');
+    await step(async (page) => {
+      await page.goto(`${origin}/?threads=2#image=lund-03`);
+      const ok = await waitFor(page, () => /A thread of the Mapper worker failed/.test(document.body.innerText), null, 'a thread failure', 180000);
+      const text = await page.evaluate(failure);
+      check(ok && saidThreadFailed(text), `a pool thread that traps as it starts stops the worker, and the page says why: "${text}"`);
+    });
+
+    // Runs as it should, and tells the test its worker's channel.
+    thread('named-thread.js', `self.onmessage = (e) => {
+  new BroadcastChannel('e2e-thread-fault').postMessage(e.data[4]);
+  return run(e);
+};`);
+    await step(async (page) => {
+      await page.addInitScript(() => {
+        window.e2eChannels = [];
+        new BroadcastChannel('e2e-thread-fault').onmessage = (m) => window.e2eChannels.push(m.data);
+      });
+      await page.goto(`${origin}/?threads=2#image=lund-03`);
+      check(await waitFor(page, () => (window.mapitState?.predictedFor || '').startsWith('lund-03@') && window.e2eChannels.length, null, 'prediction on two threads', 300000)
+        && (await state(page, 'threads')) === 2, 'a prediction on two threads');
+      await page.evaluate(() => new BroadcastChannel(window.e2eChannels[0]).postMessage('mapit-thread-1: failed after a prediction (the test says so)'));
+      const told = await waitFor(page, () => /A thread of the Mapper worker failed/.test(document.querySelector('#pred-text')?.textContent || ''), null, 'told of the failure', 60000);
+      check(told && saidThreadFailed(await page.locator('#pred-text').textContent()),
+        `a pool thread that fails between predictions stops the worker, and the page says so at once: "${await page.evaluate(failure)}"`);
+      const started = await state(page, 'predictStart');
+      await page.evaluate(() => { location.hash = 'image=lund-04'; });
+      const again = await waitFor(page, (t0) => window.mapitState.photoId === 'lund-04' && window.mapitState.predictStart !== t0
+        && /A thread of the Mapper worker failed/.test(document.querySelector('#pred-text')?.textContent || ''), started, 'the next request fails', 60000);
+      const text = await page.locator('#pred-text').textContent();
+      check(again && saidThreadFailed(text) && !((await state(page, 'predictedFor')) || '').startsWith('lund-04@'),
+        `…and the next photo's prediction fails at once with the same reason: "${text}"`);
+    });
   } finally {
     delete shared.threadFault;
-    await ctx.close();
   }
 }
 

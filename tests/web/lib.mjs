@@ -1,12 +1,10 @@
 // What the browser tests and the browser benchmark share (e2e.mjs,
-// bench.mjs): Chromium's flags, the static server's content types, and the
-// files they hand to `mapit` and read back from it.
+// bench.mjs): Chromium's flags, the static server (scripts/serve.mjs), and
+// the files they hand to `mapit` and read back from it.
 
 import fs from 'node:fs';
-import http from 'node:http';
 import os from 'node:os';
 import path from 'node:path';
-import vm from 'node:vm';
 import zlib from 'node:zlib';
 
 // A fresh temporary folder for a run (`mapit-<name>-XXXXXX`), which the
@@ -25,52 +23,9 @@ export const BASE_ARGS = [
   '--disable-sync', '--no-first-run', '--enable-unsafe-swiftshader', '--use-angle=swiftshader',
 ];
 
-// Content types by file extension.
-export const TYPES = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.css': 'text/css',
-  '.json': 'application/json', '.pbf': 'application/octet-stream', '.jpg': 'image/jpeg', '.png': 'image/png' };
-
-// The headers dist/_headers (web/_headers) gives a path, as a host that
-// reads the file sends them: `(path) => ({ name: value, ... })`. The file
-// is read by the app's own service worker's parser (dist/isolate.js, run
-// here with its event hooks unused), so the tests and the app agree.
-export function headersFile(dist) {
-  const worker = { self: { addEventListener() {} } };
-  vm.runInNewContext(fs.readFileSync(`${dist}/isolate.js`, 'utf8'), worker);
-  const rules = worker.parse(fs.readFileSync(`${dist}/_headers`, 'utf8'));
-  if (!rules.length) throw new Error(`${dist}/_headers has no rules`);
-  return (p) => Object.fromEntries(rules.filter((r) => r.re.test(p))
-    .flatMap((r) => r.set.map(([name, value]) => [name.toLowerCase(), value])));
-}
-
-// dist/ served on 127.0.0.1 as a static host serves it: `headers(path)`
-// adds the host's headers to every answer (see headersFile), `route(path)`
-// answers a path itself with `{ json }` or `{ file }` (anywhere on disk), or
-// leaves it to dist/ with undefined. Resolves to `{ server, origin }`.
-export function serveDist(dist, { headers = () => ({}), route = () => undefined } = {}) {
-  const root = path.resolve(dist);
-  const server = http.createServer((req, res) => {
-    const p = decodeURIComponent(new URL(req.url, 'http://x').pathname);
-    const head = (status, h) => res.writeHead(status, { ...headers(p), ...h });
-    const own = route(p);
-    if (own?.json !== undefined) {
-      head(200, { 'content-type': 'application/json' });
-      return res.end(JSON.stringify(own.json));
-    }
-    const file = own?.file ? path.resolve(own.file) : path.join(root, path.normalize(p.endsWith('/') ? `${p}index.html` : p));
-    const notFound = () => {
-      head(404, { 'content-type': 'text/plain' });
-      res.end('Not Found');
-    };
-    if (!own?.file && !file.startsWith(root + path.sep)) return notFound();
-    fs.stat(file, (e, st) => {
-      if (e || st.isDirectory()) return notFound();
-      head(200, { 'content-type': TYPES[path.extname(file)] || 'application/octet-stream', 'content-length': st.size });
-      fs.createReadStream(file).pipe(res);
-    });
-  });
-  return new Promise((resolve) => server.listen(0, '127.0.0.1', () =>
-    resolve({ server, origin: `http://127.0.0.1:${server.address().port}` })));
-}
+// The static server (content types, `_headers`, dist/ on 127.0.0.1):
+// the one `./demo.sh` runs.
+export { headersFile, serveDist } from '../../scripts/serve.mjs';
 
 // The data of a `.npy` file `mapit` wrote (its header skipped).
 export function npyData(file) {

@@ -31,6 +31,6 @@ mod protocol;
 mod script;
 
 pub use in_worker::run;
-pub use on_page::{cancel_starting, Mapper, OnProgress, OnStage, Predicted, Source};
+pub use on_page::{cancel_starting, Mapper, OnFailure, OnProgress, OnStage, Predicted, Source};
 pub use protocol::Loaded;
 pub use script::has_relaxed_simd;

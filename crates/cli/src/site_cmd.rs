@@ -18,6 +18,7 @@ mod inputs;
 mod local_disk;
 mod place;
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
@@ -36,7 +37,7 @@ use mapit_site::{SiteConfig, TileSource};
 use crate::dataset_walk::{self, ReadSummary};
 use crate::stats_cmd::{self, PlaceShare};
 use crate::{fsio, verbosity::Verbosity};
-use inputs::{link_to_dataset, place_fingerprint, settings_fingerprint};
+use inputs::{link_to_dataset, place_fingerprint, reader_fingerprint, settings_fingerprint};
 use local_disk::LocalDisk;
 use place::{PlaceExtra, PlaceJob};
 
@@ -111,6 +112,8 @@ struct Totals {
     new_pictures: usize,
     removed: usize,
     kept_places: usize,
+    /// Places made again under new settings from their recorded statistics.
+    restyled_places: usize,
 }
 
 impl Totals {
@@ -184,14 +187,19 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
     let splits = load_splits(&args)?;
     let split_names = site_splits(splits.as_ref());
 
-    // What the last run made: places whose inputs are unchanged are kept
-    // whole, under the same settings and unless told to look again.
-    let settings = settings_fingerprint(&cfg, &split_names);
+    // What the last run made, unless told to look again: places whose
+    // inputs are unchanged are kept whole under the same settings; under
+    // others, by the same build, they keep what was found in them (their
+    // statistics: their masks are not read again) and get new pages.
+    let reader = reader_fingerprint();
+    let settings = settings_fingerprint(&cfg, &split_names, &reader);
     let last: Option<SiteState<PlaceExtra>> = out.load_state();
     let overwrite = args.overwrite || last.as_ref().is_some_and(|l| l.pictures != set);
-    let mut state = match last {
-        Some(l) if l.settings == settings && !args.rescan && !overwrite => l,
-        _ => SiteState::new(settings, set),
+    let last = last.filter(|_| !args.rescan && !overwrite);
+    let (mut state, mut found_before) = match last {
+        Some(l) if l.settings == settings => (l, BTreeMap::new()),
+        Some(l) if l.reader == reader => (SiteState::new(settings, reader, set), l.places),
+        _ => (SiteState::new(settings, reader, set), BTreeMap::new()),
     };
 
     let mut totals = Totals::default();
@@ -205,6 +213,11 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
             totals.add(&rec.index, &rec.extra);
             totals.kept_places += 1;
         } else {
+            let known = found_before
+                .remove(&name)
+                .filter(|r| r.inputs == inputs)
+                .and_then(|r| r.extra.stats);
+            totals.restyled_places += usize::from(known.is_some());
             let job = PlaceJob {
                 out: &out,
                 cfg: &cfg,
@@ -214,7 +227,7 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
                 overwrite,
                 v,
             };
-            let (rec, made) = job.publish(&place, splits.as_ref(), inputs)?;
+            let (rec, made) = job.publish(&place, splits.as_ref(), inputs, known)?;
             totals.add(&rec.index, &rec.extra);
             totals.new_pictures += made.new_pictures;
             totals.removed += made.removed;
@@ -287,7 +300,7 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
     out.save_state(&state)?;
     if !v.quiet {
         eprintln!(
-            "site of {} samples in {} ({} with new pictures, {} pages rewritten, {} stale files removed, {} samples left out; {} of {} places unchanged)",
+            "site of {} samples in {} ({} with new pictures, {} pages rewritten, {} stale files removed, {} samples left out; {} of {} places unchanged, {} given new pages from their records)",
             totals.samples,
             args.out.display(),
             totals.new_pictures,
@@ -296,6 +309,7 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
             skipped,
             totals.kept_places,
             seen.len(),
+            totals.restyled_places,
         );
         eprintln!("{}", totals.read);
         eprintln!("open {}", args.out.join("index.html").display());

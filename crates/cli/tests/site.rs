@@ -519,9 +519,28 @@ fn site_of_a_small_dataset() {
     assert_eq!(mtimes(&out, &again), before, "a rerun touched files");
 
     // Fewer pages (48 a page): the old page 2s and nothing else go; the
-    // result is what a fresh run writes.
-    let o3 = run("48", &["-q"]);
+    // result is what a fresh run writes. Every place gets new pages from
+    // its record: its statistics are kept, and masks are read only for
+    // pictures that are not fresh (the two samples left out have none).
+    let o3 = run("48", &[]);
     assert_eq!(o3.status.code(), Some(1));
+    let report = String::from_utf8_lossy(&o3.stderr).into_owned();
+    let places = report
+        .split_once(" places unchanged, ")
+        .and_then(|(before, after)| {
+            let (kept, all) = before.rsplit_once(" of ")?;
+            let kept: usize = kept.rsplit(' ').next()?.parse().ok()?;
+            let renewed: usize = after.split(' ').next()?.parse().ok()?;
+            Some((kept, all.parse::<usize>().ok()?, renewed))
+        });
+    assert!(
+        matches!(places, Some((0, n, r)) if n > 0 && r == n),
+        "{report}"
+    );
+    assert!(
+        report.contains("given new pages from their records"),
+        "{report}"
+    );
     let fresh_out = root.join("fresh");
     let o4 = run_site(
         &made.dataset,

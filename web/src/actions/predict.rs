@@ -243,6 +243,14 @@ async fn start_mapper(ui: Ui, weights: Source, source: &str, origin: Option<&str
         mapper.loaded.size as f64 / 1e6
     );
     ui.backend_note.set(Some(mapper.loaded.note.clone()));
+    // A thread that fails between predictions ends the worker: the page
+    // says so now, not at the next photo (which then fails the same way).
+    mapper.on_failure(Rc::new(move |why| {
+        if current() {
+            draw::clear(draw::PRED);
+            ui.prediction.set(PredState::Failed(why));
+        }
+    }));
     with(|h| h.model = Some(Rc::new(mapper)));
     ui.weights.set(WeightsState::Ready(summary));
     run_prediction(ui);

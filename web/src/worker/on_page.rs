@@ -6,7 +6,8 @@
 //! ([`Mapper::terminate`]) stops at once and every request still waiting
 //! fails with the reason. A thread of a threaded worker that fails says so
 //! on a `BroadcastChannel` named like its worker (see `pool`): the worker
-//! is ended, and it and every later request fail with the reason.
+//! is ended, and it and every later request fail with the reason, which
+//! the page also hears at once (a thread may fail between requests).
 
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -68,6 +69,8 @@ struct Shared {
     threads_channel: Option<web_sys::BroadcastChannel>,
     /// Why the worker was ended by a failed thread: every request fails so.
     dead: Option<String>,
+    /// Hears that reason when it comes.
+    on_failure: Option<OnFailure>,
 }
 
 /// Terminates `worker` and stops hearing its threads.
@@ -82,6 +85,8 @@ fn end(worker: &web_sys::Worker, state: &Rc<RefCell<Shared>>) {
 pub type OnStage = Rc<dyn Fn(u64, String)>;
 /// Hears the download: bytes so far and the total once known.
 pub type OnProgress = Rc<dyn Fn(u64, Option<u64>)>;
+/// Hears why a failed thread ended the worker.
+pub type OnFailure = Rc<dyn Fn(String)>;
 
 /// Fails every request still waiting (the worker stopped or failed).
 fn fail_waiting(state: &Rc<RefCell<Shared>>, why: &str) {
@@ -232,6 +237,10 @@ impl Mapper {
                     end(&w, &s);
                     s.borrow_mut().dead = Some(why.clone());
                     fail_waiting(&s, &why);
+                    let heard = s.borrow().on_failure.clone();
+                    if let Some(f) = heard {
+                        f(why);
+                    }
                 },
             );
             channel.set_onmessage(Some(on_thread.as_ref().unchecked_ref()));
@@ -318,6 +327,12 @@ impl Mapper {
             valid: valid.0.to_vec().into_iter().map(|v| v != 0).collect(),
             memory,
         })
+    }
+
+    /// Hears why the worker was ended if one of its threads fails, also
+    /// when no request is waiting to fail with it.
+    pub fn on_failure(&self, f: OnFailure) {
+        self.state.borrow_mut().on_failure = Some(f);
     }
 
     /// Stops the worker at once, whatever it is doing; every request still

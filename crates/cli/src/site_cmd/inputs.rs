@@ -58,15 +58,30 @@ fn resolve(path: &Path) -> Result<PathBuf> {
     }
 }
 
-/// A digest of everything every page depends on: the settings, the splits
-/// and the build of mapit that renders them (a rebuilt binary makes every
-/// place again, since its pages may differ).
-pub(super) fn settings_fingerprint(cfg: &SiteConfig, split_names: &[String]) -> String {
+/// A digest of the build of mapit that runs (by its executable's size and
+/// time): what it found in a place (its statistics) is kept while neither
+/// it nor the place's inputs change, and its pages may differ from
+/// another build's.
+pub(super) fn reader_fingerprint() -> String {
     let mut f = Fingerprint::default();
-    f.text(&format!("{cfg:?}")).text(&split_names.join("\n"));
     if let Ok(exe) = std::env::current_exe() {
         f.file(&LocalDisk, &exe);
     }
+    f.finish()
+}
+
+/// A digest of everything every page depends on: the settings, the splits
+/// and the build of mapit that renders them (`reader`: a rebuilt binary
+/// makes every place again).
+pub(super) fn settings_fingerprint(
+    cfg: &SiteConfig,
+    split_names: &[String],
+    reader: &str,
+) -> String {
+    let mut f = Fingerprint::default();
+    f.text(&format!("{cfg:?}"))
+        .text(&split_names.join("\n"))
+        .text(reader);
     f.finish()
 }
 

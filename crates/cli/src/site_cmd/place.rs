@@ -1,5 +1,7 @@
 //! One place of `mapit site`: its samples found and read, each sample's
-//! masks decoded once for its pictures and the overview's class counts,
+//! masks decoded once for its pictures and the overview's class counts
+//! (not at all where the place's counts are known from the last run and
+//! its pictures are fresh),
 //! its pages rendered and written in parallel, its folders swept, and the
 //! record a later run keeps instead of reading the place again. One place's
 //! samples are in memory at a time.
@@ -70,11 +72,14 @@ pub(super) struct Made {
 impl PlaceJob<'_> {
     /// Makes one place's pictures and pages, sweeps its folders and
     /// returns its record: the samples of one place in memory at a time.
+    /// `known`: its statistics as the last run found them in the same
+    /// inputs, which are then not counted again.
     pub(super) fn publish(
         &self,
         place: &Place,
         splits: Option<&Splits>,
         inputs: String,
+        known: Option<Result<PlaceShare, String>>,
     ) -> Result<(PlaceRecord<PlaceExtra>, Made)> {
         let out = self.out;
         let name = place.name();
@@ -121,9 +126,15 @@ impl PlaceJob<'_> {
                 None
             }
         };
-        let mut share = match &extra.stats {
-            Some(Err(_)) => None,
-            _ => match stats_cmd::place_share(place, &found, meta.as_ref()) {
+        // Counted here unless known (or not computable).
+        let mut share = match (&extra.stats, known) {
+            // Already failed (the metadata).
+            (Some(_), _) => None,
+            (None, Some(k)) => {
+                extra.stats = Some(k);
+                None
+            }
+            (None, None) => match stats_cmd::place_share(place, &found, meta.as_ref()) {
                 Ok(s) => Some(s),
                 Err(e) => {
                     extra.stats = Some(Err(format!("{e:#}")));
@@ -168,11 +179,19 @@ impl PlaceJob<'_> {
 
         // Pictures, in parallel, each sample's masks decoded once for its
         // pictures and the class counts; a sample whose files do not read
-        // is dropped.
+        // is dropped. Without counts to make, masks are read only for
+        // pictures that are not fresh.
+        let counting = share.is_some();
         let bar = progress(self.v, items.len() as u64, &format!("samples of {name}"));
         let results: Vec<(Result<bool, PublishError>, Option<ClassStats>)> = items
             .par_iter()
             .map(|it| {
+                if !counting {
+                    let r =
+                        out.pictures_of(&it.sample, &it.sources, self.set, None, self.overwrite);
+                    bar.inc(1);
+                    return (r, None);
+                }
                 let masks = out.read_masks(&it.sources);
                 let counts = masks.as_ref().ok().map(|m| {
                     let mut c = ClassStats::default();

@@ -3,7 +3,10 @@
 //! its inputs and what the site-wide pages need of it. A place whose
 //! fingerprint is unchanged, under unchanged settings, is left as it is:
 //! its pages, pictures and map data are neither rendered, read nor listed
-//! again. The record sits beside the [`MARKER`](super::MARKER), outside
+//! again. Under changed settings but the same reader (the program), a
+//! place whose inputs are unchanged keeps what was found in it (the
+//! caller's findings, such as the class counts of its masks): only its
+//! pages are made again. The record sits beside the [`MARKER`](super::MARKER), outside
 //! the swept folders, and is written atomically after each place, so a
 //! killed run resumes after the last place it finished.
 
@@ -26,7 +29,7 @@ pub const STATE_FILE: &str = ".mapit-site-state.json";
 
 /// Bumped when the record's meaning changes, so an older record is
 /// ignored rather than misread.
-const STATE_VERSION: u32 = 1;
+const STATE_VERSION: u32 = 2;
 
 /// What a run made, for the next one. `T` is what the caller keeps per
 /// place besides what the pages need (the CLI: the place's share of the
@@ -38,6 +41,10 @@ pub struct SiteState<T> {
     /// settings, split names, the generator's version); when it changes
     /// every place is made again.
     pub settings: String,
+    /// A [`Fingerprint`] of what read the places (the program): a place's
+    /// findings (`T`) hold while it and the place's inputs are unchanged,
+    /// whatever the settings.
+    pub reader: String,
     /// Which pictures the places have; when it changes every picture is
     /// made again.
     pub pictures: PictureSet,
@@ -57,11 +64,13 @@ pub struct PlaceRecord<T> {
 }
 
 impl<T> SiteState<T> {
-    /// An empty record for a run under `settings` that makes `pictures`.
-    pub fn new(settings: String, pictures: PictureSet) -> SiteState<T> {
+    /// An empty record for a run under `settings`, by `reader`, that makes
+    /// `pictures`.
+    pub fn new(settings: String, reader: String, pictures: PictureSet) -> SiteState<T> {
         SiteState {
             version: STATE_VERSION,
             settings,
+            reader,
             pictures,
             places: BTreeMap::new(),
         }
@@ -143,7 +152,7 @@ mod tests {
         let disk = MemDisk::default();
         let out = Output::claim(&disk, Path::new("/site")).unwrap();
         assert!(out.load_state::<u32>().is_none());
-        let mut state = SiteState::new("a".into(), PictureSet::ForLinks);
+        let mut state = SiteState::new("a".into(), "r".into(), PictureSet::ForLinks);
         state.places.insert(
             "lund".into(),
             PlaceRecord {
