@@ -23,8 +23,8 @@
 # bytes. Printed per size: CPU (user + sys) and wall time per pair, peak
 # memory, bytes and files the site holds per pair, the second run's time,
 # and a third run's under a new title (every page made again, the places'
-# statistics and pictures kept); then largest/smallest of each (1.00 for a per-pair figure is
-# linear; memory is per place, so it should stay flat).
+# statistics and pictures kept); then largest/smallest of each (1.00 for a
+# per-pair figure is linear; memory is per place, so it should stay flat).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 sizes=("$@")
@@ -157,15 +157,16 @@ PY
   rm -rf "$site" "$data"
 done
 
-python3 - "$work" "$mode" "$place_pairs" "$MAPIT" "${sizes[@]}" <<'PY'
+python3 - "$work" "$mode" "$masks" "$place_pairs" "$MAPIT" "${sizes[@]}" <<'PY'
 import os, sys
-work, mode, per_place, mapit, sizes = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4], [int(x) for x in sys.argv[5:]]
+work, mode, masks, per_place, mapit = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4]), sys.argv[5]
+sizes = [int(x) for x in sys.argv[6:]]
 def t(label):
     e, u, s, m = open(f"{work}/{label}.time").read().split()[-4:]
     return float(e), float(u) + float(s), int(m)
 flags = sorted({f for line in open("/proc/cpuinfo") if line.startswith("flags") for f in line.split()[2:]}
                & {"sse4_2", "avx", "avx2", "fma", "bmi2", "avx512f", "avx512bw", "avx512vl"})
-print(f"mapit site ({mode} mode, .{os.environ.get('MASKS', 'npy')} masks), {os.cpu_count()} cores ({' '.join(flags)}), {per_place} pairs a place, load {os.getloadavg()[0]:.1f}:")
+print(f"mapit site ({mode} mode, .{masks} masks), {os.cpu_count()} cores ({' '.join(flags)}), {per_place} pairs a place, load {os.getloadavg()[0]:.1f}:")
 rows = {}
 for n in sizes:
     wall, cpu, rss = t(f"first-{n}")

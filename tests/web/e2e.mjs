@@ -182,6 +182,8 @@ async function waitFor(page, fn, arg, what, timeout = 120000) {
     return false;
   }
 }
+// Until the page has predicted photo `id` (the CPU fallback's time).
+const predicted = (page, id, what) => waitFor(page, (i) => (window.mapitState?.predictedFor || '').startsWith(`${i}@`), id, what, 300000);
 const errorText = (page) => page.evaluate(() => [...document.querySelectorAll('.error')].map((e) => e.textContent).join(' | '));
 
 // ------------------------------------------------------------ mapit bev
@@ -724,7 +726,7 @@ async function plainHost(origin, shared) {
   try {
     const page = await ctx.newPage();
     await page.goto(`${plainOrigin}/?isolate=0#image=lund-03`);
-    check(await waitFor(page, () => (window.mapitState?.predictedFor || '').startsWith('lund-03@'), null, 'prediction, plain host', 300000),
+    check(await predicted(page, 'lund-03', 'prediction, plain host'),
       'served without COOP/COEP (and no service worker), the sample photo is predicted on the CPU');
     const note = await page.locator('#backend').textContent();
     check(await page.evaluate(() => self.crossOriginIsolated) === false && (await state(page, 'threads')) === 1
@@ -735,7 +737,7 @@ async function plainHost(origin, shared) {
     const p1 = await ctx.newPage();
     await withoutRelaxedSimd(p1);
     await p1.goto(`${plainOrigin}/?isolate=0#image=lund-03`);
-    check(await waitFor(p1, () => (window.mapitState?.predictedFor || '').startsWith('lund-03@'), null, 'prediction, SIMD128 alone', 300000),
+    check(await predicted(p1, 'lund-03', 'prediction, SIMD128 alone'),
       'without isolation and relaxed SIMD the sample photo is predicted on the CPU');
     const n1 = await p1.locator('#backend').textContent();
     check(/with SIMD, on one thread/.test(n1) && (await state(p1, 'threads')) === 1, `…by the single-thread SIMD128 worker: "${n1}"`);
@@ -786,7 +788,7 @@ async function cpuFallback(origin, shared) {
   // The forward pass runs in the Mapper worker: during a prediction the
   // page's thread has no task over 200 ms (PerformanceObserver longtask).
   await page.goto(`${origin}/#image=lund-03`);
-  check(await waitFor(page, () => (window.mapitState.predictedFor || '').startsWith('lund-03@'), null, 'sample prediction on the CPU', 300000),
+  check(await predicted(page, 'lund-03', 'sample prediction on the CPU'),
     'a sample photo is predicted on the CPU');
   await predictionMatchesCli(page, opts.weights, 'sample photo, CPU in the worker');
   const withMap = await longTasks(page);
@@ -799,7 +801,7 @@ async function cpuFallback(origin, shared) {
   const p2 = await bare.newPage();
   await observeLongTasks(p2);
   await p2.goto(`${origin}/#image=lund-03`);
-  check(await waitFor(p2, () => (window.mapitState?.predictedFor || '').startsWith('lund-03@'), null, 'prediction without WebGL', 300000),
+  check(await predicted(p2, 'lund-03', 'prediction without WebGL'),
     'without WebGL (no map) the sample photo is predicted on the CPU');
   const lt = await longTasks(p2);
   check(lt.during.every(([, d]) => d <= 200),
@@ -814,7 +816,7 @@ async function cpuFallback(origin, shared) {
   const p3 = await plain.newPage();
   await withoutRelaxedSimd(p3);
   await p3.goto(`${origin}/#image=lund-03`);
-  check(await waitFor(p3, () => (window.mapitState?.predictedFor || '').startsWith('lund-03@'), null, 'prediction without relaxed SIMD', 300000),
+  check(await predicted(p3, 'lund-03', 'prediction without relaxed SIMD'),
     'without relaxed SIMD the sample photo is predicted on the CPU');
   const note = await p3.locator('#backend').textContent();
   check(/with SIMD/.test(note) && !/relaxed/.test(note) && (await state(p3, 'threads')) === want,
@@ -848,7 +850,7 @@ async function cpuFallback(origin, shared) {
   check(cancelled, `Cancel stops a prediction: "${await page.locator('#pred-text').textContent()}"`);
   check(await waitFor(page, () => !!document.querySelector('#weights-ready'), null, 'weights again'), '…and Mapper restarts in a new worker');
   await page.evaluate(() => { location.hash = 'image=lund-07'; });
-  check(await waitFor(page, () => (window.mapitState.predictedFor || '').startsWith('lund-07@'), null, 'after cancel', 300000),
+  check(await predicted(page, 'lund-07', 'after cancel'),
     'the next photo is predicted again');
   await ctx.close();
 }
@@ -890,7 +892,7 @@ ${body}
     thread('no-glue-thread.js', "self.onmessage = (e) => run({ data: ['./no-such-glue.js', ...e.data.slice(1)] });");
     await step(async (page) => {
       await page.goto(`${origin}/?threads=2#image=lund-03`);
-      check(await waitFor(page, () => (window.mapitState?.predictedFor || '').startsWith('lund-03@'), null, 'prediction, a thread failed to start', 300000),
+      check(await predicted(page, 'lund-03', 'prediction, a thread failed to start'),
         'a pool thread that fails to start leaves the worker on one thread, which predicts');
       const note = await page.locator('#backend').textContent();
       check((await state(page, 'threads')) === 1 && /on 1 thread\(s\) \(thread 1 failed to start: mapit-thread-1: /.test(note),
@@ -917,7 +919,8 @@ ${body}
         new BroadcastChannel('e2e-thread-fault').onmessage = (m) => window.e2eChannels.push(m.data);
       });
       await page.goto(`${origin}/?threads=2#image=lund-03`);
-      check(await waitFor(page, () => (window.mapitState?.predictedFor || '').startsWith('lund-03@') && window.e2eChannels.length, null, 'prediction on two threads', 300000)
+      check(await predicted(page, 'lund-03', 'prediction on two threads')
+        && await waitFor(page, () => window.e2eChannels.length, null, "the worker's channel")
         && (await state(page, 'threads')) === 2, 'a prediction on two threads');
       await page.evaluate(() => new BroadcastChannel(window.e2eChannels[0]).postMessage('mapit-thread-1: failed after a prediction (the test says so)'));
       const told = await waitFor(page, () => /A thread of the Mapper worker failed/.test(document.querySelector('#pred-text')?.textContent || ''), null, 'told of the failure', 60000);

@@ -9,7 +9,7 @@
 //! yet; once it can, this test can take its output instead.
 
 mod common;
-use common::{browser_check, browser_check_served, fixtures, mapit, tmp};
+use common::{browser_check, browser_check_served, fixtures, mapit, tmp, Scratch};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -524,21 +524,12 @@ fn site_of_a_small_dataset() {
     // pictures that are not fresh (the two samples left out have none).
     let o3 = run("48", &[]);
     assert_eq!(o3.status.code(), Some(1));
-    let report = String::from_utf8_lossy(&o3.stderr).into_owned();
-    let places = report
-        .split_once(" places unchanged, ")
-        .and_then(|(before, after)| {
-            let (kept, all) = before.rsplit_once(" of ")?;
-            let kept: usize = kept.rsplit(' ').next()?.parse().ok()?;
-            let renewed: usize = after.split(' ').next()?.parse().ok()?;
-            Some((kept, all.parse::<usize>().ok()?, renewed))
-        });
+    let report = String::from_utf8_lossy(&o3.stderr);
+    let n = made.good.len();
     assert!(
-        matches!(places, Some((0, n, r)) if n > 0 && r == n),
-        "{report}"
-    );
-    assert!(
-        report.contains("given new pages from their records"),
+        report.contains(&format!(
+            "0 of {n} places unchanged, {n} given new pages from their records"
+        )),
         "{report}"
     );
     let fresh_out = root.join("fresh");
@@ -679,15 +670,22 @@ fn fake_app(root: &Path) -> PathBuf {
     app
 }
 
-/// `mapit site` without `--app` or `--app-url`: sample pages carry no app
-/// link, and no local link on any page is broken.
-#[test]
-fn no_app_no_app_link_and_no_broken_link() {
-    let root = tmp("site-noapp");
+/// The site of [`two_sample_dataset`] in a fresh folder named after
+/// `name` (removed when the first value is dropped), made without tiles.
+fn two_sample_site(name: &str) -> (Scratch, PathBuf) {
+    let root = tmp(name);
     let dataset = two_sample_dataset(&root);
     let out = root.join("site");
     let o = run_site(&dataset, &out, &["--no-tiles", "-q"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    (root, out)
+}
+
+/// `mapit site` without `--app` or `--app-url`: sample pages carry no app
+/// link, and no local link on any page is broken.
+#[test]
+fn no_app_no_app_link_and_no_broken_link() {
+    let (_root, out) = two_sample_site("site-noapp");
     let page = std::fs::read_to_string(out.join("samples/lund/11.html")).unwrap();
     assert!(!page.contains("app-link") && !page.contains("app/index.html"));
     assert!(!out.join("app").exists());
@@ -702,11 +700,7 @@ fn no_app_no_app_link_and_no_broken_link() {
 /// browser check waits until the map shows every one of them.
 #[test]
 fn the_map_loads_a_big_places_tiles() {
-    let root = tmp("site-tiles");
-    let dataset = two_sample_dataset(&root);
-    let out = root.join("site");
-    let o = run_site(&dataset, &out, &["--no-tiles", "-q"]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (_root, out) = two_sample_site("site-tiles");
     let script = std::fs::read_to_string(out.join(points_path("lund"))).unwrap();
     let json = script
         .split_once(".push(")

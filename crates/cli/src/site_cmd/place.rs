@@ -186,14 +186,8 @@ impl PlaceJob<'_> {
         let results: Vec<(Result<bool, PublishError>, Option<ClassStats>)> = items
             .par_iter()
             .map(|it| {
-                if !counting {
-                    let r =
-                        out.pictures_of(&it.sample, &it.sources, self.set, None, self.overwrite);
-                    bar.inc(1);
-                    return (r, None);
-                }
-                let masks = out.read_masks(&it.sources);
-                let counts = masks.as_ref().ok().map(|m| {
+                let masks = counting.then(|| out.read_masks(&it.sources)).transpose();
+                let counts = masks.as_ref().ok().and_then(Option::as_ref).map(|m| {
                     let mut c = ClassStats::default();
                     stats_cmd::count_classes(
                         &mut c,
@@ -204,7 +198,13 @@ impl PlaceJob<'_> {
                     c
                 });
                 let r = masks.and_then(|m| {
-                    out.pictures_of(&it.sample, &it.sources, self.set, Some(&m), self.overwrite)
+                    out.pictures_of(
+                        &it.sample,
+                        &it.sources,
+                        self.set,
+                        m.as_ref(),
+                        self.overwrite,
+                    )
                 });
                 bar.inc(1);
                 (r, counts)
