@@ -18,7 +18,6 @@ mod inputs;
 mod local_disk;
 mod place;
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
@@ -196,11 +195,7 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
     let last: Option<SiteState<PlaceExtra>> = out.load_state();
     let overwrite = args.overwrite || last.as_ref().is_some_and(|l| l.pictures != set);
     let last = last.filter(|_| !args.rescan && !overwrite);
-    let (mut state, mut found_before) = match last {
-        Some(l) if l.settings == settings => (l, BTreeMap::new()),
-        Some(l) if l.reader == reader => (SiteState::new(settings, reader, set), l.places),
-        _ => (SiteState::new(settings, reader, set), BTreeMap::new()),
-    };
+    let mut state = SiteState::resume(last, settings, reader, set);
 
     let mut totals = Totals::default();
     let mut seen = Vec::new();
@@ -213,9 +208,8 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
             totals.add(&rec.index, &rec.extra);
             totals.kept_places += 1;
         } else {
-            let known = found_before
-                .remove(&name)
-                .filter(|r| r.inputs == inputs)
+            let known = state
+                .take_earlier(&name, &inputs)
                 .and_then(|r| r.extra.stats);
             totals.restyled_places += usize::from(known.is_some());
             let job = PlaceJob {
@@ -237,7 +231,7 @@ pub fn run(args: SiteArgs, v: Verbosity) -> Result<bool> {
         }
         seen.push(name);
     }
-    state.places.retain(|name, _| seen.contains(name));
+    state.finish(&seen);
     if let Some(s) = &splits {
         if totals.unlisted > 0 && !v.quiet {
             eprintln!(

@@ -120,10 +120,15 @@ fn a_small_place_becomes_a_complete_dataset() {
     }
     assert!(!views.is_empty());
     assert!(views.is_subset(&expected));
+    let opencv = jpeg_layout(include_bytes!("golden/opencv-imwrite-default.jpg"));
+    assert_eq!(opencv.sampling, [(2, 2), (1, 1), (1, 1)]);
     for id in &views {
         let jpg = std::fs::read(place.join(format!("images/{id}_undistorted.jpg"))).unwrap();
         let img = mapit_photo::decode_rgb(&jpg, 8192).unwrap();
         assert_eq!((img.width, img.height), (512, 384));
+        // Encoded as MIA's `cv2.imwrite` encodes: OpenCV's defaults,
+        // quality 95 and 4:2:0 chroma.
+        assert_eq!(jpeg_layout(&jpg), opencv, "{id}");
         // Stage 7: both masks, in the shapes MIA's loader reads.
         let sem = mapit_core::npy::decode(
             &std::fs::read(place.join(format!("semantic_masks/{id}.npy"))).unwrap(),

@@ -4,9 +4,10 @@
 //! CDN URL needs none and must not receive it). A body is data only when it
 //! decodes as a JPEG; it is then undistorted and scaled exactly as MIA does
 //! (`mapit_mapillary::camera::undistort_and_scale`: OpenSfM's mapping,
-//! OpenCV's bilinear remap and area resize, longest side 512), encoded at
-//! quality 95 and written atomically as `images/<id>_undistorted.jpg`,
-//! followed by the image's pose record (`cache/views/<id>.json`). The pair
+//! OpenCV's bilinear remap and area resize, longest side 512), encoded as
+//! `cv2.imwrite` encodes (quality 95, 4:2:0 chroma, its quantisation
+//! tables; checked against a file OpenCV wrote), and written atomically as
+//! `images/<id>_undistorted.jpg`, followed by the image's pose record (`cache/views/<id>.json`). The pair
 //! is "done" when both exist, so a killed run redoes at most the images in
 //! flight, and a truncated file can never pass for an image.
 //!
@@ -99,8 +100,11 @@ fn encode_jpeg(img: &Rgb8Image, quality: u8) -> Result<Vec<u8>, String> {
         u16::try_from(img.height).map_err(|_| "image too tall for JPEG")?,
     );
     let mut out = Vec::new();
-    jpeg_encoder::Encoder::new(&mut out, quality)
-        .encode(&img.data, w, h, jpeg_encoder::ColorType::Rgb)
+    let mut e = jpeg_encoder::Encoder::new(&mut out, quality);
+    // cv2.imwrite's default (libjpeg's): chroma halved both ways. MIA's
+    // images are stored so, and are about a fifth smaller than 4:4:4.
+    e.set_sampling_factor(jpeg_encoder::SamplingFactor::R_4_2_0);
+    e.encode(&img.data, w, h, jpeg_encoder::ColorType::Rgb)
         .map_err(|e| format!("JPEG encoding failed: {e}"))?;
     Ok(out)
 }

@@ -120,3 +120,42 @@ pub fn assert_same_tree(a: &Path, b: &Path) {
         assert!(v == &tb[k], "{k} differs");
     }
 }
+
+/// How a baseline JPEG was encoded, from its markers: each component's
+/// sampling factors (SOF0) and the quantisation tables (DQT) in file
+/// order. Two encoders that agree on these wrote the same kind of file at
+/// the same quality.
+#[derive(Debug, PartialEq)]
+pub struct JpegLayout {
+    pub sampling: Vec<(u8, u8)>,
+    pub tables: Vec<Vec<u8>>,
+}
+
+/// Walks the markers up to the scan (test code: only for files written by
+/// an encoder, so a malformed one may panic).
+pub fn jpeg_layout(jpeg: &[u8]) -> JpegLayout {
+    assert_eq!(&jpeg[..2], [0xFF, 0xD8], "a JPEG starts with SOI");
+    let (mut at, mut sampling, mut tables) = (2, Vec::new(), Vec::new());
+    loop {
+        assert_eq!(jpeg[at], 0xFF, "a marker at byte {at}");
+        let marker = jpeg[at + 1];
+        let len = u16::from_be_bytes([jpeg[at + 2], jpeg[at + 3]]) as usize;
+        let body = &jpeg[at + 4..at + 2 + len];
+        match marker {
+            0xDA => break,
+            0xC0 => {
+                for c in body[6..].chunks_exact(3) {
+                    sampling.push((c[1] >> 4, c[1] & 15));
+                }
+            }
+            0xC1..=0xCF if marker != 0xC4 && marker != 0xC8 && marker != 0xCC => {
+                panic!("not a baseline JPEG (SOF marker {marker:#x})")
+            }
+            // Several 8-bit tables may share one segment: id byte + 64.
+            0xDB => tables.extend(body.chunks_exact(65).map(|t| t[1..].to_vec())),
+            _ => {}
+        }
+        at += 2 + len;
+    }
+    JpegLayout { sampling, tables }
+}

@@ -8,7 +8,10 @@
 //! caller's findings, such as the class counts of its masks): only its
 //! pages are made again. The record sits beside the [`MARKER`](super::MARKER), outside
 //! the swept folders, and is written atomically after each place, so a
-//! killed run resumes after the last place it finished.
+//! killed run resumes after the last place it finished; under new settings
+//! it also keeps the findings of the places it had not reached yet
+//! ([`SiteState::earlier`]), so a resumed run reads no more than an
+//! unbroken one.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -50,6 +53,12 @@ pub struct SiteState<T> {
     pub pictures: PictureSet,
     /// The places by name.
     pub places: BTreeMap<String, PlaceRecord<T>>,
+    /// Places recorded under other settings by the same reader that this
+    /// run has not made again yet: their findings hold while their inputs
+    /// are unchanged. Empty once a run finishes; what a run killed under
+    /// new settings leaves for its resumption.
+    #[serde(default = "BTreeMap::new", skip_serializing_if = "BTreeMap::is_empty")]
+    pub earlier: BTreeMap<String, PlaceRecord<T>>,
 }
 
 /// One place as the last run left it.
@@ -73,7 +82,45 @@ impl<T> SiteState<T> {
             reader,
             pictures,
             places: BTreeMap::new(),
+            earlier: BTreeMap::new(),
         }
+    }
+
+    /// The record a run under `settings`, by `reader`, that makes
+    /// `pictures` starts from, given the last run's (`None`: start afresh).
+    /// Under the same settings the last record goes on (a killed run
+    /// resumes); under others by the same reader its places, and what it
+    /// had kept from still earlier settings, become [`Self::earlier`].
+    pub fn resume(
+        last: Option<SiteState<T>>,
+        settings: String,
+        reader: String,
+        pictures: PictureSet,
+    ) -> SiteState<T> {
+        match last {
+            Some(l) if l.settings == settings && l.reader == reader && l.pictures == pictures => l,
+            Some(l) if l.reader == reader => {
+                let mut next = SiteState::new(settings, reader, pictures);
+                next.earlier = l.earlier;
+                next.earlier.extend(l.places);
+                next
+            }
+            _ => SiteState::new(settings, reader, pictures),
+        }
+    }
+
+    /// The record of `name` from earlier settings, if its inputs are still
+    /// `inputs`; taken out either way, since the place is about to be made
+    /// under these settings.
+    pub fn take_earlier(&mut self, name: &str, inputs: &str) -> Option<PlaceRecord<T>> {
+        self.earlier.remove(name).filter(|r| r.inputs == inputs)
+    }
+
+    /// At the end of a run that saw the places `seen`: records of places
+    /// that are gone are dropped, and nothing is left for later.
+    pub fn finish(&mut self, seen: &[String]) {
+        self.places.retain(|name, _| seen.contains(name));
+        self.earlier.clear();
     }
 }
 
@@ -175,6 +222,78 @@ mod tests {
             disk.modified(Path::new("/site/.mapit-site-state.json")),
             t,
             "an unchanged record is not written again"
+        );
+    }
+
+    fn record(inputs: &str, extra: u32) -> PlaceRecord<u32> {
+        PlaceRecord {
+            inputs: inputs.into(),
+            index: PlaceIndex::default(),
+            extra,
+        }
+    }
+
+    /// A run under new settings killed after its first place, then run
+    /// again: the second run keeps the first place and still has the
+    /// findings of the others, though the record it resumed from was
+    /// written under the new settings.
+    #[test]
+    fn a_killed_run_under_new_settings_keeps_the_findings_it_had_not_reached() {
+        let disk = MemDisk::default();
+        let out = Output::claim(&disk, Path::new("/site")).unwrap();
+        let pictures = PictureSet::ForLinks;
+        let mut old = SiteState::new("old".into(), "r".into(), pictures);
+        for (name, inputs, found) in [("espoo", "e1", 1), ("lund", "l1", 2), ("turku", "t1", 3)] {
+            old.places.insert(name.into(), record(inputs, found));
+        }
+        out.save_state(&old).unwrap();
+
+        // The run under new settings makes espoo and is killed.
+        let mut run = SiteState::resume(out.load_state(), "new".into(), "r".into(), pictures);
+        assert!(run.places.is_empty());
+        assert_eq!(run.take_earlier("espoo", "e1").map(|r| r.extra), Some(1));
+        run.places.insert("espoo".into(), record("e1", 10));
+        out.save_state(&run).unwrap();
+
+        // Its resumption: espoo is done; lund still has its findings,
+        // turku's inputs changed, so its findings no longer hold.
+        let mut again: SiteState<u32> =
+            SiteState::resume(out.load_state(), "new".into(), "r".into(), pictures);
+        assert_eq!(again.places.get("espoo"), Some(&record("e1", 10)));
+        assert_eq!(again.take_earlier("lund", "l1").map(|r| r.extra), Some(2));
+        assert_eq!(again.take_earlier("turku", "t2"), None);
+        assert_eq!(again.take_earlier("turku", "t1"), None, "taken once");
+
+        // Settings changed again before the first change finished: what
+        // was kept from the oldest settings carries over too.
+        let third: SiteState<u32> =
+            SiteState::resume(Some(run.clone()), "third".into(), "r".into(), pictures);
+        assert_eq!(
+            third.earlier.keys().collect::<Vec<_>>(),
+            ["espoo", "lund", "turku"]
+        );
+        assert_eq!(
+            third.earlier["espoo"],
+            record("e1", 10),
+            "the newest record wins"
+        );
+
+        // Another reader, or a finished run, keeps nothing from before.
+        let other: SiteState<u32> =
+            SiteState::resume(Some(run.clone()), "new2".into(), "r2".into(), pictures);
+        assert!(other.places.is_empty() && other.earlier.is_empty());
+        let mut done = run;
+        done.finish(&["espoo".into()]);
+        assert!(done.earlier.is_empty());
+        out.save_state(&done).unwrap();
+        assert!(
+            !String::from_utf8(
+                disk.read(Path::new("/site/.mapit-site-state.json"))
+                    .unwrap()
+            )
+            .unwrap()
+            .contains("earlier"),
+            "a finished run's record has no earlier places"
         );
     }
 
