@@ -6,6 +6,8 @@
 //! antialiased bicubic interpolation (a = −0.5), which depends only on the
 //! input size.
 
+use std::sync::{Arc, Mutex, PoisonError};
+
 use crate::config::VitConfig;
 use crate::ops::attention::{attend, HeadKv, QUERY_BLOCK};
 use crate::ops::matmul::{gemm_ex, gemm_rows, Bias, Epilogue, MatRef, PackedB, RowSource};
@@ -98,13 +100,62 @@ pub fn interpolate_pos_embed(pos: &[f32], cfg: &VitConfig, hp: usize, wp: usize)
     out
 }
 
+/// The trained positional embedding, and its resampling for the last patch
+/// grid asked for: a run predicts photos of one size, so each backend
+/// resamples once per size instead of once per forward pass (in the browser
+/// the resampling runs in wasm before every GPU pass).
+#[derive(Debug)]
+pub(crate) struct PosEmbed {
+    trained: Vec<f32>,
+    last: Mutex<Option<Resampled>>,
+}
+
+/// A resampled table and the `(hp, wp)` grid it is for.
+type Resampled = ((usize, usize), Arc<[f32]>);
+
+impl Clone for PosEmbed {
+    fn clone(&self) -> Self {
+        let last = self.last.lock().unwrap_or_else(PoisonError::into_inner);
+        Self {
+            trained: self.trained.clone(),
+            last: Mutex::new(last.clone()),
+        }
+    }
+}
+
+impl PosEmbed {
+    /// The trained `(1 + g·g) × embed_dim` table.
+    pub(crate) fn new(trained: Vec<f32>) -> Self {
+        Self {
+            trained,
+            last: Mutex::new(None),
+        }
+    }
+
+    /// [`interpolate_pos_embed`] for an `hp × wp` grid, kept for the next
+    /// call with the same grid.
+    pub(crate) fn for_grid(&self, cfg: &VitConfig, hp: usize, wp: usize) -> Arc<[f32]> {
+        // A panic elsewhere while the lock was held leaves at worst a
+        // complete older entry: the cache stays usable.
+        let mut last = self.last.lock().unwrap_or_else(PoisonError::into_inner);
+        if let Some((grid, pos)) = &*last {
+            if *grid == (hp, wp) {
+                return Arc::clone(pos);
+            }
+        }
+        let pos: Arc<[f32]> = interpolate_pos_embed(&self.trained, cfg, hp, wp).into();
+        *last = Some(((hp, wp), Arc::clone(&pos)));
+        pos
+    }
+}
+
 /// The image encoder, with weights packed for [`gemm`](crate::ops::matmul::gemm).
 #[derive(Debug, Clone)]
 pub struct Vit {
     cfg: VitConfig,
     patch: Linear,
     cls: Vec<f32>,
-    pos: Vec<f32>,
+    pos: PosEmbed,
     registers: Vec<f32>,
     blocks: Vec<Block>,
     norm: (Vec<f32>, Vec<f32>),
@@ -128,7 +179,7 @@ impl Vit {
         Self {
             patch: Linear::new(weights, &t.patch_embed),
             cls: vec_of(&t.cls_token),
-            pos: vec_of(&t.pos_embed),
+            pos: PosEmbed::new(vec_of(&t.pos_embed)),
             registers: vec_of(&t.register_tokens),
             norm: norm(weights, &t.norm),
             blocks: t.blocks.iter().map(block).collect(),
@@ -143,8 +194,8 @@ impl Vit {
 
     /// Positional embeddings for an `hp × wp` patch grid: row 0 is the class
     /// token's (never resampled), then one row per patch.
-    pub fn pos_embed(&self, hp: usize, wp: usize) -> Vec<f32> {
-        interpolate_pos_embed(&self.pos, &self.cfg, hp, wp)
+    pub fn pos_embed(&self, hp: usize, wp: usize) -> Arc<[f32]> {
+        self.pos.for_grid(&self.cfg, hp, wp)
     }
 
     /// Encodes a normalised planar `(3, hp·p, wp·p)` image; returns the
@@ -333,4 +384,31 @@ fn add_scaled_rows(x: &mut [f32], y: &[f32], gamma: &[f32]) {
             }
         }
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_resampled_embedding_is_kept_for_its_grid_only() {
+        let cfg = VitConfig {
+            embed_dim: 3,
+            depth: 1,
+            num_heads: 1,
+            mlp_hidden: 4,
+            patch_size: 14,
+            num_registers: 0,
+            pos_grid: 5,
+        };
+        let trained: Vec<f32> = (0..(1 + 25) * 3).map(|i| (i as f32 * 0.37).sin()).collect();
+        let pos = PosEmbed::new(trained.clone());
+        let a = pos.for_grid(&cfg, 4, 3);
+        assert_eq!(&a[..], &interpolate_pos_embed(&trained, &cfg, 4, 3)[..]);
+        assert!(Arc::ptr_eq(&a, &pos.for_grid(&cfg, 4, 3)), "kept");
+        let b = pos.for_grid(&cfg, 3, 4);
+        assert_eq!(&b[..], &interpolate_pos_embed(&trained, &cfg, 3, 4)[..]);
+        assert_ne!(&a[..], &b[..], "another grid, another table");
+        assert_eq!(&pos.clone().for_grid(&cfg, 5, 5)[..], &trained[..]);
+    }
 }

@@ -344,3 +344,42 @@ pub(crate) fn load_views(
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// MIA's 512 px images take every height an aspect ratio gives (288
+    /// for 16:9, 341 for 3:2, odd ones from crops), none of them a
+    /// multiple of 4:2:0's 16-pixel rows: each must come back whole.
+    #[test]
+    fn subsampled_images_of_any_size_decode_to_their_pixels() {
+        for (w, h) in [
+            (512, 384),
+            (512, 288),
+            (512, 341),
+            (383, 512),
+            (511, 7),
+            (1, 1),
+        ] {
+            let data = (0..w * h * 3)
+                .map(|i| {
+                    let (p, c) = (i / 3, i % 3);
+                    let (x, y) = (p % w, p / w);
+                    (x * 200 / w + y * 50 / h + c * 2) as u8
+                })
+                .collect();
+            let img = Rgb8Image::new(w as u32, h as u32, data).unwrap();
+            let back = decode_jpeg(&encode_jpeg(&img, 95).unwrap()).unwrap();
+            assert_eq!((back.width, back.height), (img.width, img.height));
+            let err: f64 = img
+                .data
+                .iter()
+                .zip(&back.data)
+                .map(|(&a, &b)| f64::from(a.abs_diff(b)))
+                .sum::<f64>()
+                / img.data.len() as f64;
+            assert!(err < 1.0, "{w}×{h}: mean error {err}");
+        }
+    }
+}

@@ -21,7 +21,7 @@ use crate::ops::resize::nearest_index;
 use crate::preprocess::ModelCamera;
 use crate::projection::{depth_bin_taps, CellTaps};
 use crate::tensor::Tensor;
-use crate::vit::{interpolate_pos_embed, LN_EPS};
+use crate::vit::LN_EPS;
 
 type Buffer = ::wgpu::Buffer;
 
@@ -96,12 +96,17 @@ pub(crate) fn record(
     );
 
     // Tokens: [cls + pos₀, registers, patches + pos].
-    let pos = interpolate_pos_embed(&model.pos, &cfg.vit, d.hp, d.wp);
-    let mut head: Vec<f32> = model.cls.iter().zip(&pos).map(|(c, p)| c + p).collect();
+    let pos = model.pos.for_grid(&cfg.vit, d.hp, d.wp);
+    let mut head: Vec<f32> = model
+        .cls
+        .iter()
+        .zip(pos.iter())
+        .map(|(c, p)| c + p)
+        .collect();
     head.extend_from_slice(&model.registers);
     let x = g.storage("tokens", n * e)?;
     g.queue.write_buffer(&x, 0, bytemuck::cast_slice(&head));
-    let pos = g.upload("positional embedding", &pos)?;
+    let pos = g.upload("positional embedding", &pos[..])?;
     let patch = cfg.vit.patch_size;
     let kp = 3 * patch * patch;
     rec.gemm(

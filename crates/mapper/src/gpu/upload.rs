@@ -17,6 +17,7 @@ use crate::spec::{
     BlockTensors, ConvTensors, LinearTensors, NormTensors, ResBlockTensors, TensorSpec,
 };
 use crate::tensor::Tensor;
+use crate::vit::PosEmbed;
 use crate::weights::Weights;
 
 type Buffer = ::wgpu::Buffer;
@@ -68,7 +69,7 @@ pub(crate) struct DeviceWeights {
     /// they are combined with the input-size-dependent resampling there.
     pub(crate) cls: Vec<f32>,
     pub(crate) registers: Vec<f32>,
-    pub(crate) pos: Vec<f32>,
+    pub(crate) pos: PosEmbed,
     pub(crate) blocks: Vec<Block>,
     pub(crate) norm: Norm,
     pub(crate) feat: Linear,
@@ -113,7 +114,7 @@ impl DeviceWeights {
             patch: up.linear(&enc.patch_embed)?,
             cls: up.data(&enc.cls_token)?.to_vec(),
             registers: up.data(&enc.register_tokens)?.to_vec(),
-            pos: up.data(&enc.pos_embed)?.to_vec(),
+            pos: PosEmbed::new(up.data(&enc.pos_embed)?.to_vec()),
             blocks,
             norm: up.norm(&enc.norm)?,
             feat: up.linear(&spec.feat_projection)?,
