@@ -59,6 +59,7 @@ pub mod decoder;
 pub mod dtype;
 pub mod hparams;
 mod input;
+mod memo;
 pub mod ops;
 pub mod pickle;
 pub mod preprocess;

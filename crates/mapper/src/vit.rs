@@ -6,9 +6,11 @@
 //! antialiased bicubic interpolation (a = −0.5), which depends only on the
 //! input size.
 
-use std::sync::{Arc, Mutex, PoisonError};
+use std::convert::Infallible;
+use std::sync::Arc;
 
 use crate::config::VitConfig;
+use crate::memo::Memo;
 use crate::ops::attention::{attend, HeadKv, QUERY_BLOCK};
 use crate::ops::matmul::{gemm_ex, gemm_rows, Bias, Epilogue, MatRef, PackedB, RowSource};
 use crate::ops::norm::layer_norm;
@@ -101,26 +103,13 @@ pub fn interpolate_pos_embed(pos: &[f32], cfg: &VitConfig, hp: usize, wp: usize)
 }
 
 /// The trained positional embedding, and its resampling for the last patch
-/// grid asked for: a run predicts photos of one size, so each backend
-/// resamples once per size instead of once per forward pass (in the browser
-/// the resampling runs in wasm before every GPU pass).
-#[derive(Debug)]
+/// grid asked for ([`Memo`]): each backend resamples once per input size
+/// instead of once per forward pass (in the browser the resampling runs in
+/// wasm before every GPU pass).
+#[derive(Debug, Clone)]
 pub(crate) struct PosEmbed {
     trained: Vec<f32>,
-    last: Mutex<Option<Resampled>>,
-}
-
-/// A resampled table and the `(hp, wp)` grid it is for.
-type Resampled = ((usize, usize), Arc<[f32]>);
-
-impl Clone for PosEmbed {
-    fn clone(&self) -> Self {
-        let last = self.last.lock().unwrap_or_else(PoisonError::into_inner);
-        Self {
-            trained: self.trained.clone(),
-            last: Mutex::new(last.clone()),
-        }
-    }
+    resampled: Memo<(usize, usize), Arc<[f32]>>,
 }
 
 impl PosEmbed {
@@ -128,23 +117,15 @@ impl PosEmbed {
     pub(crate) fn new(trained: Vec<f32>) -> Self {
         Self {
             trained,
-            last: Mutex::new(None),
+            resampled: Memo::default(),
         }
     }
 
     /// [`interpolate_pos_embed`] for an `hp × wp` grid, kept for the next
     /// call with the same grid.
     pub(crate) fn for_grid(&self, cfg: &VitConfig, hp: usize, wp: usize) -> Arc<[f32]> {
-        // A panic elsewhere while the lock was held leaves at worst a
-        // complete older entry: the cache stays usable.
-        let mut last = self.last.lock().unwrap_or_else(PoisonError::into_inner);
-        if let Some((grid, pos)) = &*last {
-            if *grid == (hp, wp) {
-                return Arc::clone(pos);
-            }
-        }
-        let pos: Arc<[f32]> = interpolate_pos_embed(&self.trained, cfg, hp, wp).into();
-        *last = Some(((hp, wp), Arc::clone(&pos)));
+        let make = || Ok::<_, Infallible>(interpolate_pos_embed(&self.trained, cfg, hp, wp).into());
+        let Ok(pos) = self.resampled.get_or_make((hp, wp), make);
         pos
     }
 }

@@ -19,7 +19,7 @@ use mapit_mapper::ops::resize::resize_bilinear_hwc;
 use mapit_mapper::wgpu::{
     api, request_device, GpuBackend, GpuError, GpuOptions, Kernels, WeightPrecision,
 };
-use mapit_mapper::{dtype, preprocess, CpuBackend, ForwardError, Tensor, Weights};
+use mapit_mapper::{dtype, preprocess, CpuBackend, ForwardError, ModelCamera, Tensor, Weights};
 
 mod common;
 use common::{input, max_abs_diff, npy, read};
@@ -465,6 +465,30 @@ fn golden_model_matches_reference_and_cpu() {
     let dl = max_diff(p2.logits.data(), c2.logits.data());
     eprintln!("end to end GPU vs CPU: max |Δ logit| = {dl:.2e}");
     assert!(dl <= 5e-5);
+
+    // Another input size (the top 112 rows: an 8 × 11 patch grid instead
+    // of 11 × 11), then the first size again: what the backend keeps per
+    // size (the positional embedding, resampled and on the device) follows.
+    let top = 112;
+    let cropped = Tensor::new(
+        vec![3, top, 160],
+        (0..3)
+            .flat_map(|c| &pre.data[c * 160 * 160..c * 160 * 160 + top * 160])
+            .copied()
+            .collect(),
+    )
+    .unwrap();
+    let cam = ModelCamera {
+        height: top,
+        ..mine.camera
+    };
+    let ps = pollster::block_on(gpu.forward(&cropped, &cam)).unwrap();
+    // A fresh CPU backend: nothing kept from the first size.
+    let cs = CpuBackend::new(&weights).forward(&cropped, &cam).unwrap();
+    let dl = max_diff(ps.logits.data(), cs.logits.data());
+    assert!(dl <= 5e-5, "GPU vs CPU at 160 × {top}: logits {dl}");
+    let again = pollster::block_on(gpu.forward(&image, &mine.camera)).unwrap();
+    assert_eq!(again.logits.data(), p.logits.data(), "the first size again");
 
     // Bad input is an error, not a panic.
     let err =

@@ -106,7 +106,9 @@ pub(crate) fn record(
     head.extend_from_slice(&model.registers);
     let x = g.storage("tokens", n * e)?;
     g.queue.write_buffer(&x, 0, bytemuck::cast_slice(&head));
-    let pos = g.upload("positional embedding", &pos[..])?;
+    let pos = model
+        .pos_on_device
+        .get_or_make((d.hp, d.wp), || g.upload("positional embedding", &pos[..]))?;
     let patch = cfg.vit.patch_size;
     let kp = 3 * patch * patch;
     rec.gemm(

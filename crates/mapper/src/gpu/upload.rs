@@ -13,6 +13,7 @@ use super::context::{Gpu, Matrix};
 use super::conv::GpuConv;
 use super::error::GpuError;
 use crate::decoder::{BlockSpec, ConvSpec, DecoderSpec};
+use crate::memo::Memo;
 use crate::spec::{
     BlockTensors, ConvTensors, LinearTensors, NormTensors, ResBlockTensors, TensorSpec,
 };
@@ -70,6 +71,8 @@ pub(crate) struct DeviceWeights {
     pub(crate) cls: Vec<f32>,
     pub(crate) registers: Vec<f32>,
     pub(crate) pos: PosEmbed,
+    /// [`Self::pos`] resampled for the last input size, on the device.
+    pub(crate) pos_on_device: Memo<(usize, usize), Buffer>,
     pub(crate) blocks: Vec<Block>,
     pub(crate) norm: Norm,
     pub(crate) feat: Linear,
@@ -115,6 +118,7 @@ impl DeviceWeights {
             cls: up.data(&enc.cls_token)?.to_vec(),
             registers: up.data(&enc.register_tokens)?.to_vec(),
             pos: PosEmbed::new(up.data(&enc.pos_embed)?.to_vec()),
+            pos_on_device: Memo::default(),
             blocks,
             norm: up.norm(&enc.norm)?,
             feat: up.linear(&spec.feat_projection)?,
